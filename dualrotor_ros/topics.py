@@ -1,0 +1,81 @@
+"""The rig's topic contract, in one place, with no ROS import.
+
+Used by the rig node (to build rclpy messages), the offline simulator (to write the same messages
+into a bag without ROS), the recorder (default topic set) and the analysis (to find the data).
+Names are relative so that ``__ns`` and remaps work. Units are SI (REP 103).
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+DISPLACEMENT = 'displacement'                  # sensor_msgs/PointCloud2, one message per block
+DISPLACEMENT_PREVIEW = 'displacement/preview'  # sensor_msgs/JointState, decimated, position in m
+KEYPHASOR = {'inner': 'inner/keyphasor', 'outer': 'outer/keyphasor'}   # sensor_msgs/TimeReference
+SPEED_SETPOINT = {'inner': 'inner/speed_setpoint', 'outer': 'outer/speed_setpoint'}  # Float64 rad/s
+JOINT_STATES = 'joint_states'                  # sensor_msgs/JointState: rotor angle rad, speed rad/s
+DIAGNOSTICS = 'diagnostics'                    # diagnostic_msgs/DiagnosticArray, 1 Hz
+RIG_INFO = 'rig_info'                          # std_msgs/String (YAML), transient local
+CLOCK = '/clock'                               # rosgraph_msgs/Clock
+
+ROTORS = ('inner', 'outer')
+ROTOR_JOINTS = ('inner_rotor', 'outer_rotor')
+PROBE_FRAME = 'rig'            # header.frame_id of displacement messages
+KEYPHASOR_FRAME = {'inner': 'inner_rotor', 'outer': 'outer_rotor'}
+KEYPHASOR_SOURCE = {'inner': 'inner_keyphasor', 'outer': 'outer_keyphasor'}
+
+TYPES = {
+    DISPLACEMENT: 'sensor_msgs/msg/PointCloud2',
+    DISPLACEMENT_PREVIEW: 'sensor_msgs/msg/JointState',
+    KEYPHASOR['inner']: 'sensor_msgs/msg/TimeReference',
+    KEYPHASOR['outer']: 'sensor_msgs/msg/TimeReference',
+    SPEED_SETPOINT['inner']: 'std_msgs/msg/Float64',
+    SPEED_SETPOINT['outer']: 'std_msgs/msg/Float64',
+    JOINT_STATES: 'sensor_msgs/msg/JointState',
+    DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
+    RIG_INFO: 'std_msgs/msg/String',
+    CLOCK: 'rosgraph_msgs/msg/Clock',
+}
+
+# Topics the rig publishes that a recording keeps by default (/clock is regenerated on replay).
+RECORDED_BY_DEFAULT = (
+    DISPLACEMENT, DISPLACEMENT_PREVIEW, KEYPHASOR['inner'], KEYPHASOR['outer'], JOINT_STATES,
+    DIAGNOSTICS, RIG_INFO, SPEED_SETPOINT['inner'], SPEED_SETPOINT['outer'],
+)
+
+POINTFIELD_FLOAT64 = 8   # sensor_msgs/PointField.FLOAT64
+
+
+@dataclass(frozen=True)
+class PointCloudLayout:
+    """Layout of a displacement block: one little-endian FLOAT64 field per probe."""
+
+    field_names: tuple
+
+    @property
+    def point_step(self):
+        return 8 * len(self.field_names)
+
+    def fields(self):
+        """(name, offset, datatype, count) for each PointField."""
+        return [(n, 8 * i, POINTFIELD_FLOAT64, 1) for i, n in enumerate(self.field_names)]
+
+    def pack(self, samples):
+        """samples: (n_samples, n_probes) float64 in m -> bytes of the PointCloud2 data field."""
+        a = np.ascontiguousarray(samples, dtype='<f8')
+        if a.ndim != 2 or a.shape[1] != len(self.field_names):
+            raise ValueError(f'expected (n, {len(self.field_names)}) samples, got {a.shape}')
+        return a.tobytes()
+
+    def unpack(self, data, width):
+        """bytes of a PointCloud2 data field -> (width, n_probes) float64 array (a view)."""
+        return np.frombuffer(data, dtype='<f8').reshape(width, len(self.field_names))
+
+
+def split_stamp(t_s):
+    """Sim time in s -> (sec, nanosec) of a builtin_interfaces/Time, rounded to the nanosecond."""
+    ns = int(round(t_s * 1e9))
+    return ns // 1_000_000_000, ns % 1_000_000_000
+
+
+def stamp_to_ns(sec, nanosec):
+    return int(sec) * 1_000_000_000 + int(nanosec)
