@@ -1,0 +1,32 @@
+"""QoS profiles as rosbag2 Jazzy stores them (metadata v9: enum values are strings)."""
+import yaml
+
+INFINITE_DURATION = {'sec': 9223372036, 'nsec': 854775807}
+
+
+def qos_dict(history='unknown', depth=0, reliability='reliable', durability='volatile',
+             deadline=None, lifespan=None, liveliness='automatic',
+             liveliness_lease_duration=None, avoid_ros_namespace_conventions=False):
+    """One offered QoS profile, keys in rosbag2's order; durations default to infinite."""
+    return {
+        'history': history,
+        'depth': depth,
+        'reliability': reliability,
+        'durability': durability,
+        'deadline': dict(deadline or INFINITE_DURATION),
+        'lifespan': dict(lifespan or INFINITE_DURATION),
+        'liveliness': liveliness,
+        'liveliness_lease_duration': dict(liveliness_lease_duration or INFINITE_DURATION),
+        'avoid_ros_namespace_conventions': avoid_ros_namespace_conventions,
+    }
+
+
+def dump_profiles(profiles):
+    """List of QoS dicts -> the YAML string stored in the channel metadata."""
+    return yaml.safe_dump(list(profiles), sort_keys=False, default_flow_style=False)
+
+
+def load_profiles(text):
+    """Channel metadata YAML (v9 strings or v8 ints) -> list of dicts; '' -> []."""
+    profiles = yaml.safe_load(text) if text else None
+    return list(profiles) if isinstance(profiles, list) else []
