@@ -1,0 +1,24 @@
+"""CDR serialisation without rclpy, for writing bags offline (`dualrotor simulate`).
+
+Encoders are mcap_ros2's dynamic serialisers built from the same schema text the bag stores, so
+the bytes equal rclpy's `serialize_message` for the same content (tests/test_bag_cdr.py checks
+this per type). Messages are plain dicts (nested dicts for sub-messages, lists for arrays);
+`uint8[]` fields such as PointCloud2.data take `bytes` (the fast path: one copy, not per element).
+"""
+import functools
+
+from . import msgdefs
+
+
+@functools.lru_cache(maxsize=None)
+def encoder(type_name):
+    """The encoder function for a type ('sensor_msgs/msg/PointCloud2'), built once."""
+    from mcap_ros2._dynamic import serialize_dynamic
+
+    full_name = msgdefs.full_type_name(type_name)
+    return serialize_dynamic(full_name, msgdefs.schema_text(full_name))[full_name]
+
+
+def encode(type_name, message):
+    """Serialise `message` (a dict) of `type_name` to CDR bytes with encapsulation header."""
+    return encoder(type_name)(message)

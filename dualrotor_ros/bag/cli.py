@@ -1,0 +1,37 @@
+"""`dualrotor bag info|recover`: the bag tools. Bad input gives a one-line error, exit code 1."""
+import argparse
+import sys
+
+from . import info, recover
+from .errors import BagError
+
+
+def _parser():
+    parser = argparse.ArgumentParser(prog='dualrotor bag', description=__doc__)
+    sub = parser.add_subparsers(dest='command', required=True)
+    p_info = sub.add_parser('info', help='print what `ros2 bag info` prints and validate the bag')
+    p_info.add_argument('path', help='bag directory or .mcap file')
+    p_info.add_argument('--no-check', action='store_true',
+                        help='skip the full scan (CRCs, index, statistics)')
+    p_rec = sub.add_parser('recover', help='salvage a bag whose recorder was killed')
+    p_rec.add_argument('path', help='bag directory or .mcap file')
+    p_rec.add_argument('--out', help='output bag directory (default: <path>_recovered)')
+    p_rec.add_argument('--compression', default='zstd', choices=('zstd', 'lz4', 'none'))
+    return parser
+
+
+def main(argv=None):
+    args = _parser().parse_args(argv)
+    try:
+        if args.command == 'info':
+            return info.main(args.path, check=not args.no_check)
+        return recover.main(args.path, args.out, args.compression)
+    except BagError as exc:
+        print(f'dualrotor bag {args.command}: error: {exc}', file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == '__main__':
+    sys.exit(main())
