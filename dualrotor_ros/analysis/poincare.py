@@ -1,0 +1,205 @@
+"""Poincaré sections and the periodic-k / quasi-periodic / chaotic motion classifier.
+
+Sections are stroboscopic: at the keyphasor of either rotor, or every equivalent period
+T_eq = lcm(T_I, T_II) (spec 8.3: 5 T_I = 6 T_II at the 1.2 speed ratio), taken from the inner
+keyphasor as every q-th turn so that speed drift does not smear the section.
+
+The classifier follows the recipe behind the reference results (PAPER-FIT.md section 3):
+  * Pk: every coordinate repeats after k returns (k = 1..30) within 2 nm;
+  * with a Lyapunov exponent lambda (1/s): lambda < -0.5 -> P~ (contracting, not converged);
+    lambda > 2 -> C; lambda <= 1 -> QP if the closed-curve test passes, else QP*;
+    1 < lambda <= 2 -> QP if it passes, else C~;
+  * closed-curve test: normalise the (x_I, y_I) points, take each point's two nearest
+    neighbours; on a smooth closed curve they lie on opposite sides, so it passes when >= 60 %
+    of the points have cos(angle) < -0.5.
+Without lambda (measured data) the 0-1 test on the first coordinate takes lambda's place:
+K > 0.5 -> C; else QP if the curve test passes, QP* if not.
+"""
+from dataclasses import dataclass, field
+from fractions import Fraction
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+from scipy.spatial import cKDTree
+
+from .chaos import zero_one_test
+from .errors import AnalysisError
+
+UM = 1e6
+KINDS = {'P': 'periodic', 'Q': 'quasi-periodic', 'C': 'chaotic'}
+
+
+@dataclass
+class Classification:
+    label: str                        # 'P4', 'P~', 'QP', 'QP*', 'C', 'C~'
+    kind: str                         # 'periodic', 'quasi-periodic' or 'chaotic'
+    period: int = None                # k of Pk
+    evidence: dict = field(default_factory=dict)
+
+    def __str__(self):
+        return f'{self.label} ({self.kind})'
+
+    def to_dict(self):
+        return {'label': self.label, 'kind': self.kind, 'period': self.period,
+                'evidence': self.evidence}
+
+
+def _kind(label):
+    return KINDS['Q' if label.startswith('QP') else label[0]]
+
+
+def repeat_period(points, tol_m=2e-9, k_max=30):
+    """(smallest k whose returns all repeat within tol_m or None, {k: max return distance})."""
+    pts = np.asarray(points, dtype=float)
+    dist = {}
+    for k in range(1, min(k_max, len(pts) // 2) + 1):
+        dist[k] = float(np.max(np.abs(pts[k:] - pts[:-k])))
+        if dist[k] <= tol_m:
+            return k, dist
+    return None, dist
+
+
+def closed_curve_fraction(xy):
+    """Fraction of points whose two nearest neighbours lie on opposite sides (cos < -0.5)."""
+    xy = np.asarray(xy, dtype=float)
+    if len(xy) < 4:
+        return 0.0
+    sd = xy.std(axis=0)
+    z = (xy - xy.mean(axis=0)) / np.where(sd > 0, sd, 1.0)
+    _, idx = cKDTree(z).query(z, k=3)
+    a, b = z[idx[:, 1]] - z, z[idx[:, 2]] - z
+    na, nb = np.linalg.norm(a, axis=1), np.linalg.norm(b, axis=1)
+    ok = (na > 0) & (nb > 0)
+    cos = np.where(ok, np.sum(a * b, axis=1) / np.where(ok, na * nb, 1.0), 1.0)
+    return float(np.mean(cos < -0.5))
+
+
+def classify_motion(points, lyapunov=None, tol_m=2e-9, k_max=30, curve_dofs=(0, 1),
+                    curve_pass=0.6):
+    """Classify Poincaré points (n_points, n_dof) in m, with an optional lambda in 1/s."""
+    pts = np.asarray(points, dtype=float)
+    if pts.ndim == 1:
+        pts = pts[:, None]
+    if len(pts) < 4 or not np.all(np.isfinite(pts)):
+        raise AnalysisError(f'classification needs at least 4 finite Poincaré points, got '
+                            f'{len(pts)} ({np.sum(~np.isfinite(pts))} non-finite values)')
+    k, dist = repeat_period(pts, tol_m, k_max)
+    near_k = min(dist, key=dist.get) if dist else None
+    ev = {'n_points': len(pts), 'tol_m': tol_m,
+          'spread_um': (np.ptp(pts, axis=0) * UM).tolist(),
+          'nearest_repeat_k': near_k,
+          'nearest_repeat_um': dist[near_k] * UM if near_k else None,
+          'lambda_per_s': lyapunov}
+    if k is not None:
+        return Classification(f'P{k}', 'periodic', k, ev)
+    cols = [c for c in curve_dofs if c < pts.shape[1]]
+    frac = closed_curve_fraction(pts[:, cols]) if len(cols) == 2 else 0.0
+    ev['curve_fraction'] = frac
+    ev['curve_passed'] = passed = frac >= curve_pass
+    if lyapunov is not None:
+        lam = float(lyapunov)
+        if lam < -0.5:
+            label = 'P~'
+        elif lam > 2.0:
+            label = 'C'
+        elif lam <= 1.0:
+            label = 'QP' if passed else 'QP*'
+        else:
+            label = 'QP' if passed else 'C~'
+    else:
+        if len(pts) >= 50:
+            zo = zero_one_test(pts[:, 0], min_samples=50)
+            ev['zero_one_K'] = zo.K
+            chaotic = zo.K > 0.5
+            label = 'C' if chaotic else ('QP' if passed else 'QP*')
+        else:
+            ev['zero_one_K'] = None
+            label = 'QP' if passed else 'C~'
+    return Classification(label, _kind(label), None, ev)
+
+
+@dataclass
+class PoincareMap:
+    t_s: np.ndarray                   # section instants
+    points: np.ndarray                # (n_points, n_probes) in m
+    probes: tuple
+    at: str                           # 'inner', 'outer' or 'teq'
+    revs_per_point: int = 1           # inner-rotor turns between points (q for T_eq)
+    period_s: float = None            # mean time between points
+
+    @property
+    def points_um(self):
+        return self.points * UM
+
+    def classify(self, lyapunov=None, **kw):
+        return classify_motion(self.points, lyapunov, **kw)
+
+    def to_dict(self):
+        return {'at': self.at, 'probes': list(self.probes), 'revs_per_point': self.revs_per_point,
+                'period_s': self.period_s, 't_s': self.t_s.tolist(),
+                'points_um': self.points_um.tolist()}
+
+
+def equivalent_period(f_inner_hz, f_outer_hz, max_den=30, rel_tol=2e-3):
+    """(T_eq s, q inner turns, p outer turns) with q T_I = p T_II = T_eq."""
+    ratio = f_outer_hz / f_inner_hz
+    frac = Fraction(ratio).limit_denominator(max_den)
+    if abs(float(frac) - ratio) > rel_tol * ratio:
+        raise AnalysisError(
+            f'the speed ratio {ratio:.6g} is not close to a ratio of small integers '
+            f'(nearest {frac} with denominator <= {max_den}), so T_eq = lcm(T_I, T_II) does not '
+            'exist; sample at one rotor\'s keyphasor instead (quasi-periodic motion then shows '
+            'as a closed curve)')
+    q, p = frac.denominator, frac.numerator
+    return q / f_inner_hz, q, p
+
+
+def sample_at(t, signals, times):
+    """Cubic-spline samples of signals (n, n_dof) at times (needs times inside t)."""
+    spline = CubicSpline(t, signals, axis=0)
+    return spline(times)
+
+
+def poincare_section(t, signals, kp_inner=None, kp_outer=None, at='inner', discard=0,
+                     probes=()):
+    """Poincaré points of signals (n, n_dof) sampled at t, at a keyphasor or every T_eq.
+
+    discard: section points dropped from the start (transient).
+    """
+    t = np.asarray(t, dtype=float)
+    sig = np.asarray(signals, dtype=float)
+    sig = sig[:, None] if sig.ndim == 1 else sig
+    kp_of = {'inner': kp_inner, 'outer': kp_outer}
+    q = 1
+    if at in kp_of:
+        kp = kp_of[at]
+        if kp is None or len(kp) == 0:
+            raise AnalysisError(f'a Poincaré section at the {at} keyphasor needs the {at} '
+                                'rotor\'s keyphasor; none in the recording')
+        times = np.asarray(kp, float)
+    elif at == 'teq':
+        if kp_inner is None or kp_outer is None or len(kp_inner) < 3 or len(kp_outer) < 3:
+            raise AnalysisError('a section every T_eq needs the keyphasors of both rotors '
+                                '(inner/keyphasor and outer/keyphasor) to know the speed ratio')
+        f_i = 1.0 / np.mean(np.diff(kp_inner))
+        f_o = 1.0 / np.mean(np.diff(kp_outer))
+        _, q, _ = equivalent_period(f_i, f_o)
+        times = np.asarray(kp_inner, float)[::q]
+    else:
+        raise AnalysisError(f"unknown section '{at}'; choose inner, outer or teq")
+    times = times[(times >= t[0]) & (times <= t[-1])][int(discard):]
+    if len(times) < 4:
+        raise AnalysisError(
+            f'a Poincaré section at {at} gives {len(times)} point(s) in this window; the '
+            'classifier needs at least 4 (100 or more recommended: 100 T_eq = 3 s at S2 speed)')
+    pts = sample_at(t, sig, times)
+    period = float(np.mean(np.diff(times))) if len(times) > 1 else None
+    return PoincareMap(times, pts, tuple(probes), at, q, period)
+
+
+def recording_poincare(rec, probes, at='inner', discard=0):
+    need = {'inner': ('inner',), 'outer': ('outer',), 'teq': ('inner', 'outer')}.get(at, ())
+    kps = {r: rec.keyphasor(r, minimum=3, why=f'a Poincaré section at {at}') for r in need}
+    sig = np.column_stack([rec.probe(p) for p in probes])
+    return poincare_section(rec.time(), sig, kps.get('inner'), kps.get('outer'), at, discard,
+                            probes)

@@ -1,0 +1,356 @@
+"""A recording as arrays: probe samples, keyphasor instants, speeds and the rig description.
+
+Reads a bag through the project's log reader (``dualrotor_ros.bag.reader``), never through ROS.
+Times are in s relative to the recording origin (the first displacement sample of the bag), so
+they stay exact to the ns even when the stamps are wall-clock epochs.
+"""
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+import yaml
+
+from .. import topics as T
+from .errors import AnalysisError
+
+
+@dataclass
+class Recording:
+    """Contiguous probe samples plus everything timed against them (SI units throughout).
+
+    samples: probe name -> (n,) displacement in m; sample k is at ``t_start + k / fs``.
+    keyphasors: rotor ('inner'/'outer') -> once-per-turn instants in s (whole recording).
+    speeds: rotor -> (t s, omega rad/s) from joint_states (may be empty).
+    """
+
+    samples: dict
+    fs: float
+    t_start: float = 0.0
+    keyphasors: dict = field(default_factory=dict)
+    speeds: dict = field(default_factory=dict)
+    rig_info: dict = field(default_factory=dict)
+    t0_ns: int = 0
+    source: str = ''
+    gaps: list = field(default_factory=list)
+
+    # -- basic geometry of the record ---------------------------------------------------------
+    @property
+    def n(self):
+        return len(next(iter(self.samples.values()))) if self.samples else 0
+
+    @property
+    def duration(self):
+        return self.n / self.fs
+
+    @property
+    def t_end(self):
+        return self.t_start + self.duration
+
+    @property
+    def probe_names(self):
+        return list(self.samples)
+
+    def time(self):
+        return self.t_start + np.arange(self.n) / self.fs
+
+    def probe(self, name):
+        try:
+            return self.samples[name]
+        except KeyError:
+            raise AnalysisError(
+                f"no probe '{name}' in {self.source or 'the recording'}; "
+                f"probes present: {', '.join(self.samples) or 'none'}") from None
+
+    def probe_info(self, name):
+        """The rig_info entry of a probe ({name, body, angle_rad, ...}), or {} if not described."""
+        for p in self.rig_info.get('probes', []) or []:
+            if isinstance(p, dict) and p.get('name') == name:
+                return p
+        return {}
+
+    def xy_pair(self, name):
+        """Probe pair for an orbit: 'inner_disk' or 'inner_disk_x' -> ('inner_disk_x', '..._y')."""
+        base = name[:-2] if name.endswith(('_x', '_y')) else name
+        x, y = base + '_x', base + '_y'
+        missing = [p for p in (x, y) if p not in self.samples]
+        if missing:
+            raise AnalysisError(
+                f"an orbit of '{base}' needs the X/Y pair {x}, {y}; missing: {', '.join(missing)}; "
+                f"probes present: {', '.join(self.samples)}")
+        return x, y
+
+    def require_duration(self, seconds, why):
+        if self.duration + 0.5 / self.fs < seconds:
+            raise AnalysisError(
+                f'{why} needs at least {seconds:.4g} s of contiguous data; the selected window '
+                f'holds {self.duration:.4g} s ({self.n} samples at {self.fs:g} Hz). '
+                'Record longer, widen --start/--end, or ask for a coarser resolution.')
+
+    # -- rotors ---------------------------------------------------------------------------------
+    def keyphasor(self, rotor='inner', minimum=2, why='this analysis'):
+        """Keyphasor instants of ``rotor`` inside the sample window (s)."""
+        if rotor not in T.ROTORS:
+            raise AnalysisError(f"unknown rotor '{rotor}'; choose one of {', '.join(T.ROTORS)}")
+        kp = np.asarray(self.keyphasors.get(rotor, ()), dtype=float)
+        kp = kp[(kp >= self.t_start) & (kp <= self.t_end - 1.0 / self.fs)]
+        if len(kp) < minimum:
+            topic = T.KEYPHASOR[rotor]
+            have = len(self.keyphasors.get(rotor, ()))
+            raise AnalysisError(
+                f"{why} needs at least {minimum} once-per-turn keyphasor instants of the {rotor} "
+                f"rotor (topic '{topic}', sensor_msgs/TimeReference) inside the window "
+                f"{self.t_start:.4g}-{self.t_end:.4g} s; found {len(kp)} there "
+                f"({have} in the whole recording). Record '{topic}' or widen the window.")
+        return kp
+
+    def speed_rpm(self, rotor='inner'):
+        """(t s, speed r/min) per revolution from the keyphasor, else from joint_states."""
+        kp = np.asarray(self.keyphasors.get(rotor, ()), dtype=float)
+        if len(kp) >= 2:
+            return 0.5 * (kp[1:] + kp[:-1]), 60.0 / np.diff(kp)
+        t, w = self.speeds.get(rotor, (np.empty(0), np.empty(0)))
+        if len(t) == 0:
+            raise AnalysisError(
+                f"no speed for the {rotor} rotor: needs '{T.KEYPHASOR[rotor]}' or "
+                f"'{T.JOINT_STATES}' in the recording")
+        return np.asarray(t), np.asarray(w) * 60.0 / (2 * np.pi)
+
+    def speed_rpm_at(self, t, rotor='inner'):
+        ts, rpm = self.speed_rpm(rotor)
+        return np.interp(t, ts, rpm)
+
+    # -- windows --------------------------------------------------------------------------------
+    def window(self, start=None, end=None):
+        """Sub-recording over [start, end) s (recording time); None keeps that end."""
+        start = self.t_start if start is None else float(start)
+        end = self.t_end if end is None else float(end)
+        if end <= start:
+            raise AnalysisError(f'empty window: --end {end:g} s is not after --start {start:g} s')
+        i0 = int(np.ceil((start - self.t_start) * self.fs - 1e-6))
+        i1 = int(np.floor((end - self.t_start) * self.fs + 1e-6))
+        i0, i1 = max(i0, 0), min(i1, self.n)
+        if i1 - i0 < 2:
+            raise AnalysisError(
+                f'the window {start:g}-{end:g} s holds no data; the recording covers '
+                f'{self.t_start:.4g}-{self.t_end:.4g} s')
+        return replace(self, samples={k: v[i0:i1] for k, v in self.samples.items()},
+                       t_start=self.t_start + i0 / self.fs)
+
+    def select(self, probes):
+        """Only these probes (unknown names raise with the list of those present)."""
+        return replace(self, samples={p: self.probe(p) for p in probes})
+
+
+# ------------------------------------------------------------------------------------------------
+# Building a Recording from decoded messages
+
+
+def _stamp_ns(msg):
+    return T.stamp_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
+
+
+def _block_columns(msg, want):
+    """(names, (width, n_want) float64) of one PointCloud2 block, checking its layout."""
+    names = tuple(f.name for f in msg.fields)
+    for i, f in enumerate(msg.fields):
+        if int(f.datatype) != T.POINTFIELD_FLOAT64 or int(f.offset) != 8 * i:
+            raise AnalysisError(
+                f"displacement field '{f.name}' is not a FLOAT64 at offset {8 * i} "
+                f'(datatype {f.datatype}, offset {f.offset}); the topic contract '
+                '(dualrotor_ros/topics.py) needs one little-endian FLOAT64 per probe')
+    if getattr(msg, 'is_bigendian', False):
+        raise AnalysisError('displacement blocks are big-endian; the topic contract needs '
+                            'little-endian FLOAT64 fields')
+    width = int(msg.width) * max(int(getattr(msg, 'height', 1)), 1)
+    block = T.PointCloudLayout(names).unpack(bytes(msg.data), width)
+    idx = [names.index(p) for p in want]
+    return names, block[:, idx]
+
+
+def _spans(stamps_ns, widths, fs):
+    """Split blocks into contiguous spans; returns (list of (i_first, i_last)), gaps list."""
+    tol_ns = 0.5e9 / fs + 2
+    spans, gaps, first = [], [], 0
+    for i in range(len(stamps_ns) - 1):
+        expected = stamps_ns[i] + widths[i] * 1e9 / fs
+        jump = stamps_ns[i + 1] - expected
+        if abs(jump) > tol_ns:
+            spans.append((first, i))
+            gaps.append((expected, jump))
+            first = i + 1
+    spans.append((first, len(stamps_ns) - 1))
+    return spans, gaps
+
+
+def recording_from_messages(messages, probes=None, start=None, end=None, source='',
+                            topic_names=None):
+    """Build a Recording from ``(topic, log_time_ns, msg)`` tuples (the reader's ``decoded()``).
+
+    topic_names maps the contract's relative names (topics.DISPLACEMENT, ...) to the names
+    actually in the log (for namespaced recordings); default: the relative names themselves.
+    start/end are s from the first displacement sample; the window must lie in one contiguous
+    span of blocks.
+    """
+    names = {rel: rel for rel in (T.DISPLACEMENT, T.JOINT_STATES, T.RIG_INFO,
+                                  *T.KEYPHASOR.values())}
+    names.update(topic_names or {})
+    by_name = {v: k for k, v in names.items()}
+    blocks, kp_ns, js, rig_info = [], {r: [] for r in T.ROTORS}, {}, {}
+    field_names, want = None, None
+    kp_topic = {T.KEYPHASOR[r]: r for r in T.ROTORS}
+    for topic, log_ns, msg in messages:
+        rel = by_name.get(topic, by_name.get(topic.lstrip('/'), None))
+        if rel == T.DISPLACEMENT:
+            if field_names is None:
+                field_names = tuple(f.name for f in msg.fields)
+                want = list(field_names) if probes is None else list(probes)
+                missing = [p for p in want if p not in field_names]
+                if missing:
+                    raise AnalysisError(
+                        f"probe(s) {', '.join(missing)} not in the recording; probes present: "
+                        f"{', '.join(field_names)}")
+            names_i, cols = _block_columns(msg, want)
+            if names_i != field_names:
+                raise AnalysisError(f'displacement fields changed mid-recording: '
+                                    f'{field_names} -> {names_i}')
+            blocks.append((_stamp_ns(msg), cols))
+        elif rel in kp_topic:
+            kp_ns[kp_topic[rel]].append(_stamp_ns(msg))
+        elif rel == T.JOINT_STATES:
+            t_ns = _stamp_ns(msg)
+            for j, name in enumerate(msg.name):
+                if j < len(msg.velocity):
+                    js.setdefault(name, []).append((t_ns, float(msg.velocity[j])))
+        elif rel == T.RIG_INFO:
+            try:
+                rig_info = yaml.safe_load(msg.data) or {}
+            except yaml.YAMLError as exc:
+                raise AnalysisError(f"rig_info is not valid YAML: {exc}") from None
+    if not blocks:
+        raise AnalysisError(
+            f"no '{names[T.DISPLACEMENT]}' messages (sensor_msgs/msg/PointCloud2 probe blocks) in "
+            f"{source or 'the recording'}; every analysis needs them. Record the rig's default "
+            'topic set (topics.RECORDED_BY_DEFAULT).')
+    blocks.sort(key=lambda b: b[0])
+    stamps = np.array([b[0] for b in blocks], dtype=np.int64)
+    widths = np.array([len(b[1]) for b in blocks])
+    fs = _sample_rate(rig_info, stamps, widths)
+    t0_ns = int(stamps[0])
+    spans, gaps = _spans(stamps, widths, fs)
+    span_times = [((stamps[a] - t0_ns) * 1e-9, (stamps[b] - t0_ns) * 1e-9 + widths[b] / fs)
+                  for a, b in spans]
+    lo = span_times[0][0] if start is None else float(start)
+    hi = span_times[-1][1] if end is None else float(end)
+    chosen = [k for k, (a, b) in enumerate(span_times) if a - 0.5 / fs <= lo and hi <= b + 0.5 / fs]
+    if not chosen:
+        gap_txt = '; '.join(f'{(g - t0_ns) * 1e-9:.6g} s: {j * 1e-9 * 1e3:+.4g} ms'
+                            for g, j in gaps)
+        span_txt = ', '.join(f'{a:.6g}-{b:.6g} s' for a, b in span_times)
+        raise AnalysisError(
+            f'the displacement blocks are not contiguous over {lo:.6g}-{hi:.6g} s '
+            f'({len(gaps)} gap(s)/overlap(s) at {gap_txt}); spectra and vectors need evenly '
+            f'spaced samples. Choose --start/--end inside one contiguous span: {span_txt}')
+    a, b = spans[chosen[0]]
+    data = np.concatenate([blk[1] for blk in blocks[a:b + 1]], axis=0)
+    rec = Recording(
+        samples={p: np.ascontiguousarray(data[:, i]) for i, p in enumerate(want)},
+        fs=fs, t_start=(stamps[a] - t0_ns) * 1e-9,
+        keyphasors={r: (np.array(sorted(v), dtype=np.int64) - t0_ns) * 1e-9
+                    for r, v in kp_ns.items()},
+        speeds={r: _speed_series(js.get(j, []), t0_ns)
+                for r, j in zip(T.ROTORS, T.ROTOR_JOINTS)},
+        rig_info=rig_info, t0_ns=t0_ns, source=source,
+        gaps=[((g - t0_ns) * 1e-9, j * 1e-9) for g, j in gaps])
+    if start is not None or end is not None:
+        rec = rec.window(start, end)
+    return rec
+
+
+def _speed_series(pairs, t0_ns):
+    if not pairs:
+        return np.empty(0), np.empty(0)
+    a = np.array(pairs, dtype=float)
+    return (a[:, 0] - t0_ns) * 1e-9, a[:, 1]
+
+
+def _sample_rate(rig_info, stamps, widths):
+    """Sample rate from rig_info, cross-checked against the block stamps when possible."""
+    declared = rig_info.get('sample_rate') if isinstance(rig_info, dict) else None
+    measured = None
+    if len(stamps) >= 2 and stamps[-1] > stamps[0]:
+        # Median of per-block rates ignores the odd gap.
+        per_block = widths[:-1] * 1e9 / np.diff(stamps).clip(min=1)
+        measured = float(np.median(per_block))
+    if declared is not None:
+        fs = float(declared)
+        if measured is not None and abs(measured - fs) > 1e-3 * fs:
+            raise AnalysisError(
+                f'rig_info says sample_rate {fs:g} Hz but the block stamps give {measured:g} Hz '
+                '(width / stamp difference); the recording is inconsistent')
+        return fs
+    if measured is None:
+        raise AnalysisError(
+            'cannot tell the sample rate: rig_info has no sample_rate and there is only one '
+            'displacement block; record rig_info or at least two blocks')
+    return measured
+
+
+# ------------------------------------------------------------------------------------------------
+# From a bag on disk
+
+
+def _match_topic(available, rel):
+    """The logged name of a contract topic (exact, or the unique '<ns>/<rel>' match)."""
+    clean = {name.lstrip('/'): name for name in available}
+    if rel in clean:
+        return clean[rel]
+    hits = [name for c, name in clean.items() if c.endswith('/' + rel)]
+    if len(hits) > 1:
+        raise AnalysisError(f"several '{rel}' topics in the recording ({', '.join(hits)}); "
+                            'keep one namespace per recording or filter the bag first')
+    return hits[0] if hits else None
+
+
+def load_recording(path, probes=None, start=None, end=None, open_bag=None):
+    """Read ``path`` (bag directory or .mcap) through the project's log reader.
+
+    open_bag: callable path -> reader (default ``dualrotor_ros.bag.reader.open_bag``).
+    """
+    bag_error = ()
+    if open_bag is None:
+        try:
+            from ..bag.reader import BagError, open_bag
+        except ImportError as exc:
+            raise AnalysisError(f'the log reader dualrotor_ros.bag.reader is not available '
+                                f'({exc}); it is needed to read bags') from None
+        bag_error = (BagError,)
+    try:
+        reader = open_bag(str(path))
+        available = reader.topics()
+        names = {}
+        for rel in (T.DISPLACEMENT, T.JOINT_STATES, T.RIG_INFO, *T.KEYPHASOR.values()):
+            hit = _match_topic(available, rel)
+            if hit is not None:
+                names[rel] = hit
+        if T.DISPLACEMENT not in names:
+            listing = ', '.join(f'{k} ({getattr(v, "type", "?")})' for k, v in available.items())
+            raise AnalysisError(
+                f"no '{T.DISPLACEMENT}' topic ({T.TYPES[T.DISPLACEMENT]}) in {path}; topics "
+                f"present: {listing or 'none'}. The analysis needs the probe blocks: record "
+                "the rig's default topic set.")
+        rec = recording_from_messages(reader.decoded(topics=list(names.values())),
+                                      probes=probes, start=start, end=end, source=str(path),
+                                      topic_names=names)
+        if not rec.rig_info and getattr(reader, 'metadata', None):
+            rec.rig_info = _rig_info_from_metadata(reader.metadata)
+        return rec
+    except bag_error as exc:
+        raise AnalysisError(f'cannot read {path}: {exc}') from None
+
+
+def _rig_info_from_metadata(metadata):
+    custom = (metadata or {}).get('custom_data') or {}
+    text = custom.get('rig_info') if isinstance(custom, dict) else None
+    try:
+        return yaml.safe_load(text) or {} if text else {}
+    except yaml.YAMLError:
+        return {}

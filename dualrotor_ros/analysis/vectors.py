@@ -1,0 +1,143 @@
+"""1X / nX vectors per revolution from the keyphasor (Bently Nevada convention), Bode and polar.
+
+Per revolution k (keyphasor t_k to t_k+1) the shaft angle since the keyphasor is taken as
+theta = 2 pi (t - t_k) / (t_k+1 - t_k), and the signal is fitted by least squares with
+a0 + sum_m Re(C_m exp(j m theta)) over that revolution. Least squares over exactly one turn is
+exact for any mix of the fitted orders, whatever the number of samples per turn.
+
+Convention: the nX signal reads x_n = (A_pp / 2) cos(n theta - phi). phi is the phase LAG in
+degrees (0-360): the angle the shaft turns from the keyphasor event to the next positive peak
+of the nX signal at that transducer, so it grows opposite to rotation and is 0 when the peak
+is at the keyphasor instant. A_pp is µm peak-to-peak. Written like "90 µm pp ∠220°".
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import AnalysisError
+
+UM = 1e6
+
+
+@dataclass
+class VectorSet:
+    """nX vectors of one probe, one per complete revolution."""
+
+    order: int
+    t_s: np.ndarray                   # revolution start (keyphasor) times
+    speed_rpm: np.ndarray             # 60 / revolution period
+    amplitude_um_pp: np.ndarray
+    phase_lag_deg: np.ndarray         # 0 <= lag < 360
+    complex_m: np.ndarray             # C_n in m: x_n = Re(C_n exp(j n theta))
+    probe: str = ''
+    rotor: str = 'inner'
+    slow_roll_rpm: float = None
+
+    def mean_vector(self):
+        """(amplitude_um_pp, phase_lag_deg) of the vector-averaged revolutions."""
+        c = np.mean(self.complex_m)
+        return _amp_pp_um(c), _lag_deg(c)
+
+    def compensated(self, slow_roll_rpm, band_rpm=None):
+        """Slow-roll compensation: subtract the mean vector measured near slow_roll_rpm."""
+        band = max(0.02 * slow_roll_rpm, 1.0) if band_rpm is None else band_rpm
+        sel = np.abs(self.speed_rpm - slow_roll_rpm) <= band
+        if not sel.any():
+            raise AnalysisError(
+                f'slow-roll compensation at {slow_roll_rpm:g} r/min needs revolutions within '
+                f'±{band:g} r/min of it; the record spans {self.speed_rpm.min():.0f}-'
+                f'{self.speed_rpm.max():.0f} r/min')
+        c = self.complex_m - np.mean(self.complex_m[sel])
+        return VectorSet(self.order, self.t_s, self.speed_rpm, _amp_pp_um(c), _lag_deg(c), c,
+                         self.probe, self.rotor, slow_roll_rpm)
+
+    def label(self):
+        amp, lag = self.mean_vector()
+        return f'{self.order}X {amp:.3g} µm pp ∠{lag:.0f}°'
+
+    def to_dict(self):
+        return {'probe': self.probe, 'rotor': self.rotor, 'order': self.order,
+                'slow_roll_rpm': self.slow_roll_rpm, 't_s': self.t_s.tolist(),
+                'speed_rpm': self.speed_rpm.tolist(),
+                'amplitude_um_pp': self.amplitude_um_pp.tolist(),
+                'phase_lag_deg': self.phase_lag_deg.tolist()}
+
+
+def _amp_pp_um(c):
+    return 2.0 * np.abs(c) * UM
+
+
+def _lag_deg(c):
+    # x_n = |C| cos(n theta + arg C): the peak comes at n theta = -arg C, so lag = -arg C.
+    return np.mod(-np.degrees(np.angle(c)), 360.0)
+
+
+def revolution_fit(t, x, kp_times, orders=(1,), max_order=None):
+    """Per-revolution least-squares harmonic fit.
+
+    Returns (t_k (n_rev,), period (n_rev,), coef (n_rev, len(orders)) complex in x's units,
+    fitted (n,) the reconstruction of the asked orders on t, NaN outside complete turns).
+    The fit basis holds DC and orders 1..max_order (default max(orders, 4)) so the other low
+    harmonics do not leak into the asked ones.
+    """
+    t, x, kp = np.asarray(t, float), np.asarray(x, float), np.asarray(kp_times, float)
+    orders = [int(o) for o in orders]
+    if min(orders) < 1:
+        raise AnalysisError('vector orders start at 1 (1X)')
+    kp = kp[(kp >= t[0]) & (kp <= t[-1])]
+    if len(kp) < 2:
+        raise AnalysisError(
+            'nX vectors need at least one complete revolution between two keyphasor instants '
+            f'inside {t[0]:.4g}-{t[-1]:.4g} s; found {len(kp)} keyphasor(s)')
+    h = max(max(orders), 4) if max_order is None else max(max_order, max(orders))
+    edges = np.searchsorted(t, kp)
+    coef = np.full((len(kp) - 1, len(orders)), np.nan + 0j)
+    fitted = np.full(len(t), np.nan)
+    m = np.arange(1, h + 1)
+    for k in range(len(kp) - 1):
+        i0, i1 = edges[k], edges[k + 1]
+        if i1 - i0 < 2 * h + 2:
+            raise AnalysisError(
+                f'revolution {k} has {i1 - i0} samples; a fit up to {h}X needs at least '
+                f'{2 * h + 2} per turn (raise the sample rate or lower the order)')
+        theta = 2 * np.pi * (t[i0:i1] - kp[k]) / (kp[k + 1] - kp[k])
+        basis = np.column_stack([np.ones_like(theta), np.cos(np.outer(theta, m)),
+                                 np.sin(np.outer(theta, m))])
+        sol = np.linalg.lstsq(basis, x[i0:i1], rcond=None)[0]
+        c = sol[1:h + 1] - 1j * sol[h + 1:]      # a cos + b sin = Re((a - jb) e^{j theta})
+        coef[k] = c[np.array(orders) - 1]
+        fitted[i0:i1] = np.real(np.exp(1j * np.outer(theta, orders)) @ coef[k])
+    return kp[:-1], np.diff(kp), coef, fitted
+
+
+def nx_vectors(t, x, kp_times, order=1, probe='', rotor='inner'):
+    """nX vectors per revolution of one probe signal x (m) sampled at times t (s)."""
+    tk, period, coef, _ = revolution_fit(t, x, kp_times, orders=(order,))
+    c = coef[:, 0]
+    return VectorSet(order, tk, 60.0 / period, _amp_pp_um(c), _lag_deg(c), c, probe, rotor)
+
+
+def recording_vectors(rec, probe, rotor='inner', order=1):
+    kp = rec.keyphasor(rotor, minimum=2, why=f'{order}X vectors')
+    return nx_vectors(rec.time(), rec.probe(probe), kp, order, probe, rotor)
+
+
+def bode_data(vs, bin_rpm=None):
+    """Bode/polar data: vectors averaged in speed bins (None: one point per revolution).
+
+    Returns dict speed_rpm, amplitude_um_pp, phase_lag_deg (unwrapped for Bode plotting in
+    phase_lag_unwrapped_deg), real/imag parts in µm of the pk vector for the polar plot.
+    """
+    speed, c = vs.speed_rpm, vs.complex_m
+    if bin_rpm:
+        idx = np.round(speed / bin_rpm).astype(int)     # bins centred on multiples
+        keys = np.unique(idx)
+        speed = np.array([speed[idx == k].mean() for k in keys])
+        c = np.array([c[idx == k].mean() for k in keys])
+    order = np.argsort(speed, kind='stable') if bin_rpm else np.arange(len(speed))
+    speed, c = speed[order], c[order]
+    lag = _lag_deg(c)
+    return {'probe': vs.probe, 'order': vs.order, 'speed_rpm': speed,
+            'amplitude_um_pp': _amp_pp_um(c), 'phase_lag_deg': lag,
+            'phase_lag_unwrapped_deg': np.degrees(np.unwrap(np.radians(lag))),
+            'polar_lag_deg': lag, 'polar_amp_um_pp': _amp_pp_um(c)}
