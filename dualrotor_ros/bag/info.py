@@ -52,13 +52,14 @@ def format_info(bag):
 
 
 def validate_file(info):
-    """Problems found in one MCAP file (empty list: valid).
+    """(problems, notes) for one MCAP file; no problems: valid.
 
     Scans every record, decompresses and CRC-checks every chunk, checks the data-section CRC,
     compares each chunk index with its chunk and the Statistics with the real messages.
-    (The summary CRC is checked when the reader opens the file.)
+    (The summary CRC is checked when the reader opens the file.) Messages out of log-time
+    order are only a note: rosbag2 logs receive times, which interleave across topics.
     """
-    problems = []
+    problems, notes = [], []
     summary = info.summary
     chunks = {}
     counts = Counter()
@@ -96,7 +97,7 @@ def validate_file(info):
                         last_log_time = record.log_time
         except ScanStop as exc:
             problems.append(str(exc))
-            return problems
+            return problems, notes
     if data_end is None:
         problems.append('no DataEnd record')
     elif data_end[0].data_section_crc not in (0, data_end[1]):
@@ -136,13 +137,17 @@ def validate_file(info):
         if schema_id not in data_schemas:
             problems.append(f'schema {schema_id} is only in the summary, not in the data section')
     if out_of_order:
-        problems.append(f'{out_of_order} message(s) out of log-time order')
-    return problems
+        notes.append(f'{out_of_order} message(s) stored out of log-time order (readers sort)')
+    return problems, notes
 
 
 def validate_bag(bag):
-    """[(file, problem)] for every problem in the bag's files and its metadata.yaml."""
-    found = [(info.path, p) for info in bag.file_infos for p in validate_file(info)]
+    """([(file, problem)], [(file, note)]) for the bag's files and its metadata.yaml."""
+    found, notes = [], []
+    for info in bag.file_infos:
+        problems, file_notes = validate_file(info)
+        found += [(info.path, p) for p in problems]
+        notes += [(info.path, n) for n in file_notes]
     # A bare file's rosbag2 record describes the whole bag it was split from: only a
     # directory's metadata.yaml must match the files.
     if os.path.isdir(bag.path) and 'message_count' in bag.metadata:
@@ -156,7 +161,7 @@ def validate_bag(bag):
             if name in counts and entry.get('message_count') != counts[name]:
                 found.append((where, f'metadata says {entry.get("message_count")} messages on '
                                      f'{name}, the files hold {counts[name]}'))
-    return found
+    return found, notes
 
 
 def main(path, check=True, out=print, err=None):
@@ -165,7 +170,9 @@ def main(path, check=True, out=print, err=None):
     out(format_info(bag))
     if not check:
         return 0
-    problems = validate_bag(bag)
+    problems, notes = validate_bag(bag)
+    for where, note in notes:
+        out(f'note: {where}: {note}')
     if problems:
         err = err or (lambda text: print(text, file=sys.stderr))
         err(f'INVALID bag {path}: {len(problems)} problem(s):')

@@ -181,8 +181,10 @@ class BagWriter:
     @property
     def bytes_on_disk(self):
         """Bytes handed to the files so far (finished chunks + closed files)."""
-        return sum(os.path.getsize(f.path) for f in self._files[:-1]) + \
-            self._files[-1].stream.tell()
+        current = self._files[-1].stream
+        if current.closed:
+            return sum(os.path.getsize(f.path) for f in self._files)
+        return sum(os.path.getsize(f.path) for f in self._files[:-1]) + current.tell()
 
     def topic_stats(self):
         """{topic: (message_count, payload_bytes)}"""

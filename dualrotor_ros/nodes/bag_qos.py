@@ -1,0 +1,77 @@
+"""rclpy QoS <-> the QoS dicts rosbag2 stores (dualrotor_ros.bag.qos), shared by recorder and
+replay. Mirrors rosbag2's rules: record what publishers offer, subscribe to what all of them
+can serve, play back with what the recording publishers offered."""
+from rclpy.duration import Duration
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
+                       ReliabilityPolicy)
+
+from dualrotor_ros.bag.qos import INFINITE_DURATION, qos_dict
+
+_INFINITE_NS = INFINITE_DURATION['sec'] * 1_000_000_000 + INFINITE_DURATION['nsec']
+
+
+def _duration_dict(duration):
+    ns = min(duration.nanoseconds, _INFINITE_NS)
+    return {'sec': ns // 1_000_000_000, 'nsec': ns % 1_000_000_000}
+
+
+def _duration(value):
+    if not isinstance(value, dict):
+        return Duration(nanoseconds=_INFINITE_NS)
+    return Duration(nanoseconds=int(value.get('sec', 0)) * 1_000_000_000
+                    + int(value.get('nsec', 0)))
+
+
+def profile_to_dict(profile):
+    """rclpy QoSProfile (as discovery reports it) -> rosbag2 v9 QoS dict (string enums)."""
+    return qos_dict(
+        history=profile.history.name.lower(), depth=profile.depth,
+        reliability=profile.reliability.name.lower(), durability=profile.durability.name.lower(),
+        deadline=_duration_dict(profile.deadline), lifespan=_duration_dict(profile.lifespan),
+        liveliness=profile.liveliness.name.lower(),
+        liveliness_lease_duration=_duration_dict(profile.liveliness_lease_duration),
+        avoid_ros_namespace_conventions=profile.avoid_ros_namespace_conventions)
+
+
+def _policy(enum, value, default):
+    """A v9 string ('reliable') or v8 int enum value -> the rclpy enum member."""
+    try:
+        member = enum[value.upper()] if isinstance(value, str) else enum(int(value))
+    except (KeyError, ValueError, TypeError):
+        return default
+    return default if member.name in ('UNKNOWN', 'SYSTEM_DEFAULT') else member
+
+
+def subscription_qos(offered, depth):
+    """QoS that matches every offer (rosbag2's adaptation): reliable if all publishers offer
+    reliable, transient_local if all offer it, otherwise best effort / volatile."""
+    def all_offer(key, value):
+        return bool(offered) and all(str(o.get(key)).lower() == value for o in offered)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE if all_offer('reliability', 'reliable')
+        or not offered else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if all_offer('durability', 'transient_local')
+        else DurabilityPolicy.VOLATILE)
+
+
+def publisher_qos(offered, depth):
+    """Playback QoS from the recorded offers (rosbag2's player: the first offer, or defaults
+    reliable/volatile when none is recorded); history keep_last `depth` since discovery
+    reports history unknown."""
+    first = offered[0] if offered else {}
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=depth,
+        reliability=_policy(ReliabilityPolicy, first.get('reliability'),
+                            ReliabilityPolicy.RELIABLE),
+        durability=_policy(DurabilityPolicy, first.get('durability'), DurabilityPolicy.VOLATILE),
+        liveliness=_policy(LivelinessPolicy, first.get('liveliness'), LivelinessPolicy.AUTOMATIC),
+        deadline=_duration(first.get('deadline')), lifespan=_duration(first.get('lifespan')),
+        liveliness_lease_duration=_duration(first.get('liveliness_lease_duration')))
+
+
+def type_hash_text(type_hash):
+    """rclpy TypeHash -> 'RIHS01_<hex>' ('' when unset)."""
+    if type_hash is None or getattr(type_hash, 'version', -1) < 0:
+        return ''
+    return f'RIHS{type_hash.version:02d}_{bytes(type_hash.value).hex()}'

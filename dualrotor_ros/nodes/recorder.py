@@ -1,0 +1,175 @@
+"""recorder: records topics into a rosbag2 (Jazzy) MCAP bag, like `ros2 bag record -s mcap`.
+
+Raw subscriptions: the serialised bytes are written as received, with rosbag2's times
+(log_time = receive time, publish_time = DDS source time). Topics are discovered periodically
+and subscribed with QoS adapted to what their publishers offer; the offers are recorded.
+SIGINT/SIGTERM finish the bag (summary, statistics, metadata.yaml); after SIGKILL run
+`dualrotor bag recover`.
+
+Parameters: output_dir (default recordings/dualrotor_<date-time>), topics (default: what the
+rig publishes, relative names resolved in the node namespace), topics_regex (if set, record every
+matching topic instead of the list), compression (zstd|lz4|none), split_size_bytes,
+split_duration_s (0 = no split), use_sim_time_for_log (log_time from the ROS clock; sets
+use_sim_time), queue_depth, discovery_interval_s.
+"""
+import importlib
+import os
+import re
+import sys
+import time
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from dualrotor_ros import topics as contract
+from dualrotor_ros.bag.errors import BagError
+from dualrotor_ros.bag.writer import BagWriter
+from dualrotor_ros.nodes.bag_qos import profile_to_dict, subscription_qos, type_hash_text
+
+
+def message_class(type_name):
+    """'sensor_msgs/msg/PointCloud2' -> the rclpy message class."""
+    package, kind, name = type_name.split('/')
+    return getattr(importlib.import_module(f'{package}.{kind}'), name)
+
+
+def default_output_dir():
+    return os.path.join('recordings', time.strftime('dualrotor_%Y_%m_%d-%H_%M_%S'))
+
+
+class Recorder(Node):
+
+    def __init__(self):
+        super().__init__('recorder')
+        self.declare_parameter('output_dir', '')
+        self.declare_parameter('topics', list(contract.RECORDED_BY_DEFAULT))
+        self.declare_parameter('topics_regex', '')
+        self.declare_parameter('compression', 'zstd')
+        self.declare_parameter('split_size_bytes', 0)
+        self.declare_parameter('split_duration_s', 0.0)
+        self.declare_parameter('use_sim_time_for_log', False)
+        self.declare_parameter('queue_depth', 1000)
+        self.declare_parameter('discovery_interval_s', 0.1)
+        param = self.get_parameter
+        output_dir = param('output_dir').value or default_output_dir()
+        self.wanted = {self.resolve_topic_name(t) for t in param('topics').value}
+        regex = param('topics_regex').value
+        self.topics_regex = re.compile(regex) if regex else None
+        self.queue_depth = param('queue_depth').value
+        self.use_sim_time_for_log = param('use_sim_time_for_log').value
+        if self.use_sim_time_for_log:
+            self.set_parameters([Parameter('use_sim_time', value=True)])
+        self.writer = BagWriter(output_dir, compression=param('compression').value,
+                                split_size_bytes=param('split_size_bytes').value or None,
+                                split_duration_s=param('split_duration_s').value or None)
+        self.get_logger().info(f'recording to {self.writer.directory}')
+        self.recorded = {}   # topic -> subscription
+        self.started = time.monotonic()
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, 10)
+        self.discover()
+        self.create_timer(param('discovery_interval_s').value, self.discover)
+        self.create_timer(1.0, self.publish_diagnostics)
+
+    def selected(self, topic, types):
+        if self.topics_regex is not None:
+            # Service-event topics have `---` schemas most readers cannot parse.
+            return bool(self.topics_regex.search(topic)) and '/srv/' not in types[0]
+        return topic in self.wanted
+
+    def discover(self):
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self.recorded or not self.selected(topic, types):
+                continue
+            if len(types) != 1:
+                self.get_logger().warn(f'{topic} has several types {types}: not recorded')
+                continue
+            publishers = [p for p in self.get_publishers_info_by_topic(topic)
+                          if p.topic_type == types[0]]
+            if not publishers:
+                continue   # only subscribers so far: wait for a publisher to learn its QoS
+            self.subscribe(topic, types[0], publishers)
+
+    def subscribe(self, topic, type_name, publishers):
+        offered = [profile_to_dict(p.qos_profile) for p in publishers]
+        type_hash = next((type_hash_text(p.topic_type_hash) for p in publishers), '')
+        try:
+            msg_type = message_class(type_name)
+        except (ImportError, AttributeError, ValueError):
+            self.get_logger().warn(f'{topic}: type {type_name} is not installed: not recorded')
+            return
+        self.writer.add_topic(topic, type_name, offered_qos_profiles=offered,
+                              type_hash=type_hash or None)
+        write = self.writer.write
+        if self.use_sim_time_for_log:
+            clock = self.get_clock()
+
+            def on_message(data, info):
+                write(topic, data, clock.now().nanoseconds, info['source_timestamp'])
+        else:
+            def on_message(data, info):
+                write(topic, data, info['received_timestamp'], info['source_timestamp'])
+        qos = subscription_qos(offered, self.queue_depth)
+        self.recorded[topic] = self.create_subscription(msg_type, topic, on_message, qos,
+                                                        raw=True)
+        self.get_logger().info(f'recording {topic} ({type_name}, {qos.reliability.name.lower()}'
+                               f', {qos.durability.name.lower()})')
+
+    def status(self):
+        """DiagnosticStatus of the recording: per-topic messages/bytes, file size, splits."""
+        values = [KeyValue(key='output_dir', value=self.writer.directory),
+                  KeyValue(key='file_size_bytes', value=str(self.writer.bytes_on_disk)),
+                  KeyValue(key='split_count', value=str(self.writer.split_count)),
+                  KeyValue(key='messages', value=str(self.writer.message_count))]
+        for topic, (count, size) in sorted(self.writer.topic_stats().items()):
+            values += [KeyValue(key=f'{topic} messages', value=str(count)),
+                       KeyValue(key=f'{topic} bytes', value=str(size))]
+        return DiagnosticStatus(level=DiagnosticStatus.OK, name=self.get_fully_qualified_name(),
+                                message=f'recording {len(self.recorded)} topics',
+                                hardware_id='', values=values)
+
+    def publish_diagnostics(self):
+        msg = DiagnosticArray(status=[self.status()])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.diagnostics_pub.publish(msg)
+
+    def finish(self):
+        """Close the bag and log what was recorded."""
+        self.writer.close()
+        elapsed = time.monotonic() - self.started
+        lines = [f'bag finished: {self.writer.directory} ({len(self.writer.files)} file(s), '
+                 f'{self.writer.message_count} messages, {self.writer.bytes_on_disk} bytes, '
+                 f'{elapsed:.1f} s)']
+        lines += [f'  {t}: {n} messages, {b} bytes'
+                  for t, (n, b) in sorted(self.writer.topic_stats().items())]
+        self.get_logger().info('\n'.join(lines))
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    recorder = None
+    exit_code = 0
+    try:
+        recorder = Recorder()
+        rclpy.spin(recorder)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except BagError as exc:
+        print(f'recorder: error: {exc}', file=sys.stderr)
+        exit_code = 1
+    finally:
+        if recorder is not None:
+            try:
+                recorder.finish()
+            except BagError as exc:
+                print(f'recorder: error: cannot finish the bag: {exc}', file=sys.stderr)
+                exit_code = 1
+            recorder.destroy_node()
+        rclpy.try_shutdown()
+    return exit_code
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,161 @@
+"""Helpers for the bag/recorder/replay tests: a rig-like test publisher (run as a script in its
+own process), subprocess environments, and a bag written without ROS.
+
+    python tests/bagtools.py publish --duration 3 --rate-scale 1 --summary out.json
+
+publishes `displacement` (PointCloud2, 200 samples x 10 FLOAT64 probes, first sample of the
+first probe = sequence number) at 50 Hz and `inner/keyphasor` (TimeReference, time_ref.sec =
+sequence number) at 167 Hz, waits for a subscriber on both before the first message, and writes
+the counts it published to the summary file.
+"""
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+VENV_BIN = os.path.join(REPO, '.venv', 'bin')
+sys.path.insert(0, REPO)
+
+from dualrotor_ros.topics import DISPLACEMENT, KEYPHASOR, PointCloudLayout  # noqa: E402
+
+PROBES = PointCloudLayout(tuple(f'{axis}_{plane}' for plane in range(5) for axis in 'xy'))
+SAMPLES_PER_BLOCK = 200
+BLOCK_RATE_HZ = 50.0
+KEYPHASOR_RATE_HZ = 167.0
+
+
+def ros_env(domain_id, **extra):
+    """Environment for a ROS subprocess: own domain, discovery kept on this machine."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               PYTHONUNBUFFERED='1')
+    env.update({k: str(v) for k, v in extra.items()})
+    return env
+
+
+def script(name):
+    return os.path.join(VENV_BIN, name)
+
+
+def start_publisher(domain_id, duration_s, summary_path, rate_scale=1.0):
+    return subprocess.Popen(
+        [sys.executable, os.path.abspath(__file__), 'publish', '--duration', str(duration_s),
+         '--rate-scale', str(rate_scale), '--summary', str(summary_path)],
+        env=ros_env(domain_id), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def block_samples(seq):
+    """Deterministic samples of block `seq`; sample [0, 0] is the sequence number."""
+    samples = np.full((SAMPLES_PER_BLOCK, len(PROBES.field_names)), 1e-6 * (seq % 97))
+    samples[0, 0] = seq
+    return samples
+
+
+def block_dict(seq):
+    """A displacement block as a message dict (for dualrotor_ros.bag.cdr)."""
+    ns = int(seq * 1e9 / BLOCK_RATE_HZ)
+    return {
+        'header': {'stamp': {'sec': ns // 10**9, 'nanosec': ns % 10**9}, 'frame_id': 'rig'},
+        'height': 1, 'width': SAMPLES_PER_BLOCK,
+        'fields': [{'name': n, 'offset': o, 'datatype': t, 'count': c}
+                   for n, o, t, c in PROBES.fields()],
+        'is_bigendian': False, 'point_step': PROBES.point_step,
+        'row_step': PROBES.point_step * SAMPLES_PER_BLOCK,
+        'data': PROBES.pack(block_samples(seq)), 'is_dense': True,
+    }
+
+
+def block_sequence(data):
+    return int(PROBES.unpack(bytes(data), SAMPLES_PER_BLOCK)[0, 0])
+
+
+def publish(duration_s, rate_scale, summary_path):
+    import rclpy
+    from rclpy.node import Node
+    from sensor_msgs.msg import PointCloud2, PointField, TimeReference
+
+    rclpy.init()
+    node = Node('test_publisher')
+    blocks = node.create_publisher(PointCloud2, DISPLACEMENT, 100)
+    keyphasor = node.create_publisher(TimeReference, KEYPHASOR['inner'], 100)
+    deadline = time.monotonic() + 30.0
+    while blocks.get_subscription_count() == 0 or keyphasor.get_subscription_count() == 0:
+        if time.monotonic() > deadline:
+            print('no subscriber', file=sys.stderr)
+            return 2
+        rclpy.spin_once(node, timeout_sec=0.05)
+    time.sleep(0.5)   # let the reliable reader's matching finish on the writer side
+
+    def block(seq):
+        d = block_dict(seq)
+        m = PointCloud2(height=1, width=SAMPLES_PER_BLOCK, point_step=d['point_step'],
+                        row_step=d['row_step'], is_dense=True, data=d['data'])
+        m.header.stamp.sec = d['header']['stamp']['sec']
+        m.header.stamp.nanosec = d['header']['stamp']['nanosec']
+        m.header.frame_id = 'rig'
+        m.fields = [PointField(**f) for f in d['fields']]
+        return m
+
+    periods = {'blocks': 1.0 / (BLOCK_RATE_HZ * rate_scale),
+               'keyphasor': 1.0 / (KEYPHASOR_RATE_HZ * rate_scale)}
+    counts = {'blocks': 0, 'keyphasor': 0}
+    anchor = time.monotonic()
+    end = anchor + duration_s
+    while True:
+        now = time.monotonic()
+        if now >= end:
+            break
+        # Publish everything due by now (wall-clock anchor: no drift, catch up after a stall).
+        while counts['blocks'] * periods['blocks'] <= now - anchor:
+            blocks.publish(block(counts['blocks']))
+            counts['blocks'] += 1
+        while counts['keyphasor'] * periods['keyphasor'] <= now - anchor:
+            m = TimeReference(source='inner_keyphasor')
+            m.header.frame_id = 'inner_rotor'
+            m.time_ref.sec = counts['keyphasor']
+            keyphasor.publish(m)
+            counts['keyphasor'] += 1
+        next_due = min(counts[k] * periods[k] for k in counts) + anchor
+        time.sleep(max(0.0, min(next_due, end) - time.monotonic()))
+    time.sleep(1.0)   # let reliable retransmissions finish before the writers go away
+    with open(summary_path, 'w') as f:
+        json.dump(counts, f)
+    node.destroy_node()
+    rclpy.shutdown()
+    return 0
+
+
+def write_test_bag(directory, n_blocks=100, compression='zstd', **writer_args):
+    """A bag written without ROS: displacement blocks + keyphasors, interleaved in time."""
+    from dualrotor_ros.bag.cdr import encode
+    from dualrotor_ros.bag.qos import qos_dict
+    from dualrotor_ros.bag.writer import BagWriter
+
+    t0 = 1_700_000_000_000_000_000
+    with BagWriter(directory, compression=compression, **writer_args) as writer:
+        writer.add_topic('/displacement', 'sensor_msgs/msg/PointCloud2', [qos_dict()])
+        writer.add_topic('/inner/keyphasor', 'sensor_msgs/msg/TimeReference',
+                         [qos_dict(reliability='best_effort')])
+        for seq in range(n_blocks):
+            t = t0 + seq * 20_000_000
+            writer.write('/displacement', encode('sensor_msgs/msg/PointCloud2', block_dict(seq)),
+                         t, t - 1000)
+            writer.write('/inner/keyphasor', encode('sensor_msgs/msg/TimeReference', {
+                'header': {'stamp': {'sec': 0, 'nanosec': 0}, 'frame_id': 'inner_rotor'},
+                'time_ref': {'sec': seq, 'nanosec': 0}, 'source': 'inner_keyphasor'}),
+                t + 10_000_000, t + 10_000_000)
+    return writer
+
+
+if __name__ == '__main__':
+    parser = argparse.ArgumentParser()
+    parser.add_argument('command', choices=['publish'])
+    parser.add_argument('--duration', type=float, default=3.0)
+    parser.add_argument('--rate-scale', type=float, default=1.0)
+    parser.add_argument('--summary', required=True)
+    a = parser.parse_args()
+    sys.exit(publish(a.duration, a.rate_scale, a.summary))
