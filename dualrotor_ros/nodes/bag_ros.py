@@ -1,11 +1,24 @@
-"""rclpy QoS <-> the QoS dicts rosbag2 stores (dualrotor_ros.bag.qos), shared by recorder and
-replay. Mirrors rosbag2's rules: record what publishers offer, subscribe to what all of them
-can serve, play back with what the recording publishers offered."""
+"""The rclpy side of the bag tools, shared by recorder and replay: message classes by type name,
+and rclpy QoS <-> the QoS dicts rosbag2 stores (dualrotor_ros.bag.qos). Mirrors rosbag2's rules:
+record what publishers offer, subscribe to what all of them can serve, play back with what the
+recording publishers offered."""
+import importlib
+
 from rclpy.duration import Duration
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
                        ReliabilityPolicy)
 
 from dualrotor_ros.bag.qos import INFINITE_DURATION, qos_dict
+
+
+def message_class(type_name):
+    """'sensor_msgs/msg/PointCloud2' -> the rclpy message class (ImportError if unknown)."""
+    try:
+        package, kind, name = type_name.split('/')
+        return getattr(importlib.import_module(f'{package}.{kind}'), name)
+    except (ValueError, AttributeError, ModuleNotFoundError) as exc:
+        raise ImportError(f'message type {type_name!r} is not installed') from exc
+
 
 _INFINITE_NS = INFINITE_DURATION['sec'] * 1_000_000_000 + INFINITE_DURATION['nsec']
 

@@ -12,7 +12,6 @@ matching topic instead of the list), compression (zstd|lz4|none), split_size_byt
 split_duration_s (0 = no split), use_sim_time_for_log (log_time from the ROS clock; sets
 use_sim_time), queue_depth, discovery_interval_s.
 """
-import importlib
 import os
 import re
 import sys
@@ -27,13 +26,8 @@ from rclpy.parameter import Parameter
 from dualrotor_ros import topics as contract
 from dualrotor_ros.bag.errors import BagError
 from dualrotor_ros.bag.writer import BagWriter
-from dualrotor_ros.nodes.bag_qos import profile_to_dict, subscription_qos, type_hash_text
-
-
-def message_class(type_name):
-    """'sensor_msgs/msg/PointCloud2' -> the rclpy message class."""
-    package, kind, name = type_name.split('/')
-    return getattr(importlib.import_module(f'{package}.{kind}'), name)
+from dualrotor_ros.nodes.bag_ros import (message_class, profile_to_dict, subscription_qos,
+                                         type_hash_text)
 
 
 def default_output_dir():
@@ -97,7 +91,7 @@ class Recorder(Node):
         type_hash = next((type_hash_text(p.topic_type_hash) for p in publishers), '')
         try:
             msg_type = message_class(type_name)
-        except (ImportError, AttributeError, ValueError):
+        except ImportError:
             self.get_logger().warn(f'{topic}: type {type_name} is not installed: not recorded')
             return
         self.writer.add_topic(topic, type_name, offered_qos_profiles=offered,
