@@ -59,7 +59,8 @@ def test_gap_is_reported_with_contiguous_spans(tmp_path):
 def test_missing_displacement_topic(tmp_path):
     path = tmp_path / 'nodisp'
     write_synthetic_bag(path, duration=0.5, fs=FS, omit=(T.DISPLACEMENT,))
-    with pytest.raises(AnalysisError, match="no 'displacement' topic .*PointCloud2.*topics present"):
+    with pytest.raises(AnalysisError,
+                       match="no 'displacement' topic .*PointCloud2.*topics present"):
         load_recording(path)
 
 

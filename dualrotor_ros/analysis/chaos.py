@@ -29,7 +29,8 @@ class ZeroOneResult:
 
     def to_dict(self):
         return {'K': self.K, 'verdict': self.verdict, 'n_samples': self.n_samples,
-                'n_cut': self.n_cut, 'K_c_quartiles': np.percentile(self.K_c, [25, 50, 75]).tolist()}
+                'n_cut': self.n_cut,
+                'K_c_quartiles': np.percentile(self.K_c, [25, 50, 75]).tolist()}
 
 
 def zero_one_test(phi, n_c=100, n_cut=None, seed=0, min_samples=100):

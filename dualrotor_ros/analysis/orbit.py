@@ -2,6 +2,7 @@
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.interpolate import CubicSpline
 
 from .errors import AnalysisError
 from .vectors import revolution_fit
@@ -61,13 +62,15 @@ def orbit(t, x, y, kp_times=None, order=None, probes=('x', 'y'), rotor='inner',
             raise AnalysisError(
                 f'a {order}X-filtered orbit needs the keyphasor of the {rotor} rotor with at '
                 f'least one complete revolution in the window; found {len(kp)} keyphasor(s)')
-        xf = revolution_fit(t, x, kp, orders=(order,))[3]
-        yf = revolution_fit(t, y, kp, orders=(order,))[3]
+        _, _, cx, xf = revolution_fit(t, x, kp, orders=(order,))
+        _, _, cy, yf = revolution_fit(t, y, kp, orders=(order,))
+        # At the keyphasor theta = 0, so the filtered dot is Re(C) of each complete turn.
+        kp, kx, ky = kp[:-1], np.real(cx[:, 0]), np.real(cy[:, 0])
         label = f'{order}X'
     else:
         xf, yf, label = x - mx, y - my, 'unfiltered'
-    kx = np.interp(kp, t, xf) if len(kp) else np.empty(0)
-    ky = np.interp(kp, t, yf) if len(kp) else np.empty(0)
+        dots = CubicSpline(t, np.column_stack([xf, yf]))(kp) if len(kp) else np.empty((0, 2))
+        kx, ky = dots[:, 0], dots[:, 1]
     return Orbit(t, xf * UM, yf * UM, kp, kx * UM, ky * UM, tuple(probes), rotor, label,
                  mx * UM, my * UM)
 

@@ -140,7 +140,7 @@ class PoincareMap:
                 'points_um': self.points_um.tolist()}
 
 
-def equivalent_period(f_inner_hz, f_outer_hz, max_den=30, rel_tol=2e-3):
+def equivalent_period(f_inner_hz, f_outer_hz, max_den=30, rel_tol=1e-4):
     """(T_eq s, q inner turns, p outer turns) with q T_I = p T_II = T_eq."""
     ratio = f_outer_hz / f_inner_hz
     frac = Fraction(ratio).limit_denominator(max_den)
