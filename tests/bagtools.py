@@ -7,6 +7,12 @@ publishes `displacement` (PointCloud2, 200 samples x 10 FLOAT64 probes, first sa
 first probe = sequence number) at 50 Hz and `inner/keyphasor` (TimeReference, time_ref.sec =
 sequence number) at 167 Hz, waits for a subscriber on both before the first message, and writes
 the counts it published to the summary file.
+
+    python tests/bagtools.py subscribe --expect N --summary out.json [--clock]
+
+subscribes (reliable) to both topics (and /clock, with use_sim_time), prints `ready` once its
+subscriptions exist, and writes every received message as [topic, sequence, receive time ns],
+the /clock values and node clock readings to the summary file after N messages (or 60 s).
 """
 import argparse
 import json
@@ -129,6 +135,40 @@ def publish(duration_s, rate_scale, summary_path):
     return 0
 
 
+def subscribe(expect, summary_path, clock):
+    import rclpy
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import PointCloud2, TimeReference
+
+    rclpy.init()
+    node = Node('test_subscriber', parameter_overrides=[
+        Parameter('use_sim_time', value=bool(clock))])
+    received, clocks, node_clock = [], [], []
+
+    def on_block(msg):
+        received.append(['/displacement', block_sequence(msg.data), time.monotonic_ns()])
+        node_clock.append(node.get_clock().now().nanoseconds)
+
+    def on_keyphasor(msg):
+        received.append(['/inner/keyphasor', msg.time_ref.sec, time.monotonic_ns()])
+
+    node.create_subscription(PointCloud2, '/displacement', on_block, 1000)
+    node.create_subscription(TimeReference, '/inner/keyphasor', on_keyphasor, 1000)
+    node.create_subscription(Clock, '/clock', lambda m: clocks.append(
+        m.clock.sec * 10**9 + m.clock.nanosec), 100)
+    print('ready', flush=True)
+    deadline = time.monotonic() + 60.0
+    while len(received) < expect and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.1)
+    with open(summary_path, 'w') as f:
+        json.dump({'received': received, 'clock': clocks, 'node_clock': node_clock}, f)
+    node.destroy_node()
+    rclpy.shutdown()
+    return 0
+
+
 def write_test_bag(directory, n_blocks=100, compression='zstd', **writer_args):
     """A bag written without ROS: displacement blocks + keyphasors, interleaved in time."""
     from dualrotor_ros.bag.cdr import encode
@@ -153,9 +193,13 @@ def write_test_bag(directory, n_blocks=100, compression='zstd', **writer_args):
 
 if __name__ == '__main__':
     parser = argparse.ArgumentParser()
-    parser.add_argument('command', choices=['publish'])
+    parser.add_argument('command', choices=['publish', 'subscribe'])
+    parser.add_argument('--expect', type=int, default=0)
+    parser.add_argument('--clock', action='store_true')
     parser.add_argument('--duration', type=float, default=3.0)
     parser.add_argument('--rate-scale', type=float, default=1.0)
     parser.add_argument('--summary', required=True)
     a = parser.parse_args()
+    if a.command == 'subscribe':
+        sys.exit(subscribe(a.expect, a.summary, a.clock))
     sys.exit(publish(a.duration, a.rate_scale, a.summary))
