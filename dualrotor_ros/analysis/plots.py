@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
+from scipy.signal import find_peaks
 
 KP_STYLE = dict(marker='o', s=36, facecolors='white', edgecolors='black', zorder=5,
                 linewidths=1.2, label='Keyphasor')
@@ -110,7 +111,9 @@ def plot_full_spectrum(fsp, path=None, svg=False, title='', f_max_hz=None):
     _title(ax, title or f'Full spectrum {"/".join(fsp.probes)}', fsp.label())
     ax.grid(True, lw=0.3)
     save(fig, path, svg)
-    idx = np.argsort(fsp.amplitude_um)[::-1][:8]
+    idx, _ = find_peaks(np.r_[0.0, fsp.amplitude_um, 0.0])
+    idx = idx - 1
+    idx = idx[np.argsort(fsp.amplitude_um[idx])[::-1][:8]]
     numbers = {'probes': list(fsp.probes), 'window': fsp.window,
                'resolution_hz': fsp.resolution_hz,
                'lines': [{'freq_hz': float(fsp.freq_hz[i]),
@@ -123,16 +126,20 @@ def plot_waterfall(wf, path=None, svg=False, title='', f_max_hz=None, orders=(1,
     """Cascade: one spectrum line per segment, offset by its speed; order lines dashed."""
     fig = _figure((7.5, 6.0))
     ax = fig.add_subplot()
-    fm = f_max_hz or wf.freq_hz[-1]
+    # Default span: up to 5X of the top speed, where rotor lines live.
+    fm = f_max_hz or min(wf.freq_hz[-1], 5 * max(wf.speed_rpm.max(), 1.0) / 60)
     sel = wf.freq_hz <= fm
     amp = wf.amplitude_um_pp[:, sel]
-    span = max(np.ptp(wf.speed_rpm), 1.0)
-    scale = 0.12 * span / max(amp.max(), 1e-12) * max(len(wf.speed_rpm) / 10, 1.0)
     step = max(1, len(wf.speed_rpm) // 60)
-    for i in range(0, len(wf.speed_rpm), step):
+    rows = range(0, len(wf.speed_rpm), step)
+    spacing = max(np.ptp(wf.speed_rpm), 1.0) / max(len(rows) - 1, 1)
+    scale = 3.0 * spacing / max(amp.max(), 1e-12)     # tallest peak spans three rows
+    for i in rows:
         base = wf.speed_rpm[i]
-        ax.fill_between(wf.freq_hz[sel], base, base + scale * amp[i], color='white', zorder=i)
-        ax.plot(wf.freq_hz[sel], base + scale * amp[i], lw=0.6, color='tab:blue', zorder=i)
+        # Rows nearer the viewer (lower speed) are drawn last, hiding what lies behind them.
+        z = len(wf.speed_rpm) - i
+        ax.fill_between(wf.freq_hz[sel], base, base + scale * amp[i], color='white', zorder=z)
+        ax.plot(wf.freq_hz[sel], base + scale * amp[i], lw=0.6, color='tab:blue', zorder=z)
     rpm = np.linspace(wf.speed_rpm.min(), wf.speed_rpm.max(), 2)
     for n in orders:
         ax.plot(n * rpm / 60.0, rpm, ls='--', lw=0.7, color='tab:red', zorder=10 ** 6)
@@ -142,7 +149,7 @@ def plot_waterfall(wf, path=None, svg=False, title='', f_max_hz=None, orders=(1,
     ax.set_xlabel('frequency (Hz)')
     ax.set_ylabel(f'{wf.rotor} rotor speed (r/min)')
     _title(ax, title or f'Cascade {wf.probe}',
-           f'{wf.label()}; line height {1 / scale:.3g} µm pp per r/min')
+           f'{wf.label()}; tallest line {amp.max():.3g} µm pp')
     save(fig, path, svg)
     numbers = {'probe': wf.probe, 'rotor': wf.rotor, 'resolution_hz': wf.resolution_hz,
                'speed_rpm': wf.speed_rpm.tolist(), 'ridge_hz': wf.ridge(0.5).tolist(),

@@ -154,6 +154,17 @@ def equivalent_period(f_inner_hz, f_outer_hz, max_den=30, rel_tol=1e-4):
     return q / f_inner_hz, q, p
 
 
+def turn_ratio(kp_inner, kp_outer):
+    """Outer turns per inner turn over the inner keyphasor span (exact under speed ramps)."""
+    kp_i, kp_o = np.asarray(kp_inner, float), np.asarray(kp_outer, float)
+    span = kp_i[[0, -1]].clip(kp_o[0], kp_o[-1])
+    turns_o = np.diff(np.interp(span, kp_o, np.arange(len(kp_o))))[0]
+    turns_i = np.diff(np.interp(span, kp_i, np.arange(len(kp_i))))[0]
+    if turns_i <= 0:
+        raise AnalysisError('the inner and outer keyphasors do not overlap in time')
+    return turns_o / turns_i
+
+
 def sample_at(t, signals, times):
     """Cubic-spline samples of signals (n, n_dof) at times (needs times inside t)."""
     spline = CubicSpline(t, signals, axis=0)
@@ -181,9 +192,7 @@ def poincare_section(t, signals, kp_inner=None, kp_outer=None, at='inner', disca
         if kp_inner is None or kp_outer is None or len(kp_inner) < 3 or len(kp_outer) < 3:
             raise AnalysisError('a section every T_eq needs the keyphasors of both rotors '
                                 '(inner/keyphasor and outer/keyphasor) to know the speed ratio')
-        f_i = 1.0 / np.mean(np.diff(kp_inner))
-        f_o = 1.0 / np.mean(np.diff(kp_outer))
-        _, q, _ = equivalent_period(f_i, f_o)
+        _, q, _ = equivalent_period(1.0, turn_ratio(kp_inner, kp_outer))
         times = np.asarray(kp_inner, float)[::q]
     else:
         raise AnalysisError(f"unknown section '{at}'; choose inner, outer or teq")

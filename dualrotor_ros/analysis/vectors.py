@@ -1,7 +1,8 @@
 """1X / nX vectors per revolution from the keyphasor (Bently Nevada convention), Bode and polar.
 
-Per revolution k (keyphasor t_k to t_k+1) the shaft angle since the keyphasor is taken as
-theta = 2 pi (t - t_k) / (t_k+1 - t_k), and the signal is fitted by least squares with
+Per revolution k (keyphasor t_k to t_k+1) the shaft angle theta since the keyphasor comes from
+a cubic spline through (t_k, 2 pi k) (linear in t at steady speed, right under ramps), and the
+signal is fitted by least squares with
 a0 + sum_m Re(C_m exp(j m theta)) over that revolution. Least squares over exactly one turn is
 exact for any mix of the fitted orders, whatever the number of samples per turn.
 
@@ -13,6 +14,7 @@ is at the keyphasor instant. A_pp is µm peak-to-peak. Written like "90 µm pp �
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.interpolate import CubicSpline
 
 from .errors import AnalysisError
 
@@ -91,6 +93,11 @@ def revolution_fit(t, x, kp_times, orders=(1,), max_order=None):
             f'inside {t[0]:.4g}-{t[-1]:.4g} s; found {len(kp)} keyphasor(s)')
     h = max(max(orders), 4) if max_order is None else max(max_order, max(orders))
     edges = np.searchsorted(t, kp)
+    # Shaft angle through the keyphasor instants; a spline, not a per-turn straight line,
+    # so the phase stays right while the speed ramps (computed order tracking).
+    angle = CubicSpline(kp, 2 * np.pi * np.arange(len(kp)))
+    if len(kp) == 2:
+        angle = lambda tt: 2 * np.pi * (tt - kp[0]) / (kp[1] - kp[0])  # noqa: E731
     coef = np.full((len(kp) - 1, len(orders)), np.nan + 0j)
     fitted = np.full(len(t), np.nan)
     m = np.arange(1, h + 1)
@@ -100,7 +107,7 @@ def revolution_fit(t, x, kp_times, orders=(1,), max_order=None):
             raise AnalysisError(
                 f'revolution {k} has {i1 - i0} samples; a fit up to {h}X needs at least '
                 f'{2 * h + 2} per turn (raise the sample rate or lower the order)')
-        theta = 2 * np.pi * (t[i0:i1] - kp[k]) / (kp[k + 1] - kp[k])
+        theta = angle(t[i0:i1]) - 2 * np.pi * k
         basis = np.column_stack([np.ones_like(theta), np.cos(np.outer(theta, m)),
                                  np.sin(np.outer(theta, m))])
         sol = np.linalg.lstsq(basis, x[i0:i1], rcond=None)[0]

@@ -1,0 +1,318 @@
+"""``dualrotor analyze BAG``: figures, a JSON of the numbers, CSV tables and a short summary.
+
+Example: dualrotor analyze run1/ --probe inner_disk_x inner_disk_y --start 9 --end 15 \
+             --what orbit,spectrum,bode --out results/ --svg
+"""
+import argparse
+import csv
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .errors import AnalysisError
+
+WHAT = ('orbit', 'spectrum', 'full-spectrum', 'waterfall', 'bode', 'poincare', 'chaos')
+
+
+def _parser():
+    p = argparse.ArgumentParser(
+        prog='dualrotor analyze',
+        description='Analyse a rig recording (bag directory or .mcap): orbits, spectra, '
+                    'cascade, 1X Bode/polar, Poincaré map with motion class, 0-1 test.')
+    p.add_argument('bag', help='bag directory or .mcap file')
+    p.add_argument('--probe', nargs='+', action='extend', metavar='NAME',
+                   help='probes to analyse (default: all); X/Y pairs give orbits and full spectra')
+    p.add_argument('--start', type=float, help='window start, s from the first sample')
+    p.add_argument('--end', type=float, help='window end, s from the first sample')
+    p.add_argument('--what', action='append', metavar='LIST',
+                   help=f'comma-separated subset of {",".join(WHAT)} (default: all that the '
+                        'recording supports)')
+    p.add_argument('--out', help='output directory (default: <bag name>-analysis)')
+    p.add_argument('--svg', action='store_true', help='also write SVG figures')
+    p.add_argument('--rotor', choices=('inner', 'outer'),
+                   help='keyphasor reference for all probes (default: the probe\'s own rotor, '
+                        'from rig_info; pedestals use the inner rotor)')
+    p.add_argument('--resolution', type=float, metavar='HZ',
+                   help='spectrum bin spacing (default: the whole window, one average)')
+    p.add_argument('--window', default='hann',
+                   help='FFT window: hann (default), flattop (amplitude accuracy), boxcar, ...')
+    p.add_argument('--fmax', type=float, metavar='HZ', help='upper frequency of the plots')
+    p.add_argument('--section', choices=('inner', 'outer', 'teq'),
+                   help='Poincaré section: a rotor\'s keyphasor or every T_eq '
+                        '(default: teq when both keyphasors exist)')
+    p.add_argument('--discard', type=int, default=0, metavar='N',
+                   help='Poincaré points dropped from the start (transient)')
+    p.add_argument('--tol-um', type=float, default=0.002, metavar='UM',
+                   help='Poincaré repeat tolerance for Pk (default 0.002 µm = 2 nm, the model '
+                        'recipe; raise it above the noise for measured data)')
+    p.add_argument('--orbit-revs', type=int, default=10, metavar='N',
+                   help='revolutions shown in the orbit plots (default 10, the last ones)')
+    return p
+
+
+def _what(args):
+    if not args.what:
+        return list(WHAT), False
+    items = [w.strip() for chunk in args.what for w in chunk.split(',') if w.strip()]
+    bad = [w for w in items if w not in WHAT]
+    if bad:
+        raise AnalysisError(f"unknown --what {', '.join(bad)}; choose from {', '.join(WHAT)}")
+    return list(dict.fromkeys(items)), True
+
+
+def _pairs(names):
+    bases = []
+    for n in names:
+        if n.endswith('_x') and n[:-2] + '_y' in names:
+            bases.append((n, n[:-2] + '_y'))
+    return bases
+
+
+def _rotor_of(rec, probe, forced):
+    if forced:
+        return forced
+    body = str(rec.probe_info(probe).get('body', probe))
+    return 'outer' if body.startswith('outer') else 'inner'
+
+
+def _write_csv(path, header, columns):
+    with open(path, 'w', newline='') as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        for row in zip(*columns):
+            w.writerow([f'{v:.9g}' if isinstance(v, (float, np.floating)) else v for v in row])
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, (np.floating, float)):
+        return None if not np.isfinite(obj) else float(obj)
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    return obj
+
+
+class _Run:
+    """Holds the outputs of one analyze call; each task adds figures, numbers and lines."""
+
+    def __init__(self, rec, args, out):
+        self.rec, self.args, self.out = rec, args, out
+        self.numbers, self.lines, self.files = {}, [], []
+
+    def fig(self, name, draw, *a, **kw):
+        from . import plots
+        fig, numbers = draw(*a, **kw)
+        self.files += plots.save(fig, self.out / name, svg=self.args.svg)
+        return numbers
+
+    # -- tasks ------------------------------------------------------------------------------
+    def orbit(self, probes):
+        from . import plots
+        from .orbit import recording_orbit
+        res = {}
+        for xn, yn in _pairs(probes):
+            rotor = _rotor_of(self.rec, xn, self.args.rotor)
+            base = xn[:-2]
+            sub = self._last_revs(rotor)
+            for order in (None, 1):
+                try:
+                    orb = recording_orbit(sub, (xn, yn), rotor, order)
+                except AnalysisError as exc:
+                    if order is None:
+                        raise
+                    self.lines.append(f'  orbit {base} 1X: skipped ({exc})')
+                    continue
+                tag = f'{base}_{"1x" if order else "unfiltered"}'
+                d = self.fig(f'orbit_{tag}', plots.plot_orbit, orb,
+                             title=f'Orbit {base} {orb.filter} (KP {rotor})')
+                d.pop('t_s'), d.pop('x_um'), d.pop('y_um')
+                res[tag] = d
+                xpp, ypp, _ = orb.peak_to_peak_um()
+                self.lines.append(f'  orbit {base} {orb.filter}: {xpp:.3g} x {ypp:.3g} µm pp, '
+                                  f'{orb.direction()}')
+        if not res:
+            raise AnalysisError('orbits need X/Y probe pairs (<name>_x and <name>_y); got '
+                                f'{", ".join(probes)}')
+        self.numbers['orbit'] = res
+
+    def _last_revs(self, rotor):
+        kp = np.asarray(self.rec.keyphasors.get(rotor, ()))
+        kp = kp[(kp >= self.rec.t_start) & (kp <= self.rec.t_end)]
+        n = self.args.orbit_revs
+        if len(kp) > n:
+            return self.rec.window(kp[-n - 1] - 0.5 / self.rec.fs, kp[-1] + 1.5 / self.rec.fs)
+        return self.rec
+
+    def spectrum(self, probes):
+        from . import plots
+        from .spectra import recording_spectrum
+        res = {}
+        for p in probes:
+            s = recording_spectrum(self.rec, p, window=self.args.window,
+                                   resolution_hz=self.args.resolution)
+            res[p] = self.fig(f'spectrum_{p}', plots.plot_spectrum, s, f_max_hz=self.args.fmax)
+            _write_csv(self.out / f'spectrum_{p}.csv', ['freq_hz', 'amplitude_um_pp'],
+                       [s.freq_hz, s.amplitude_um_pp])
+            top = ', '.join(f'{f:.4g} Hz {2 * a:.3g}' for f, a in s.peaks(3))
+            self.lines.append(f'  spectrum {p} ({s.label()}): {top} µm pp')
+        self.numbers['spectrum'] = res
+
+    def full_spectrum(self, probes):
+        from . import plots
+        from .spectra import recording_full_spectrum
+        res = {}
+        for xn, yn in _pairs(probes):
+            s = recording_full_spectrum(self.rec, xn, yn, window=self.args.window,
+                                        resolution_hz=self.args.resolution)
+            base = xn[:-2]
+            res[base] = d = self.fig(f'full_spectrum_{base}', plots.plot_full_spectrum, s,
+                                     f_max_hz=self.args.fmax)
+            top = ', '.join(f'{ln["freq_hz"]:+.4g} Hz {ln["amplitude_um_pp"]:.3g}'
+                            for ln in d['lines'][:3])
+            self.lines.append(f'  full spectrum {base}: {top} µm pp (+ forward)')
+        if not res:
+            raise AnalysisError('a full spectrum needs an X/Y probe pair')
+        self.numbers['full-spectrum'] = res
+
+    def waterfall(self, probes):
+        from . import plots
+        from .waterfall import recording_waterfall
+        res = {}
+        for p in probes:
+            rotor = _rotor_of(self.rec, p, self.args.rotor)
+            wf = recording_waterfall(self.rec, p, rotor, window=self.args.window,
+                                     resolution_hz=self.args.resolution)
+            res[p] = self.fig(f'waterfall_{p}', plots.plot_waterfall, wf, f_max_hz=self.args.fmax)
+            self.lines.append(f'  waterfall {p}: {len(wf.speed_rpm)} spectra, '
+                              f'{wf.speed_rpm.min():.0f}-{wf.speed_rpm.max():.0f} r/min')
+        self.numbers['waterfall'] = res
+
+    def bode(self, probes):
+        from . import plots
+        from .vectors import bode_data, recording_vectors
+        res = {}
+        for p in probes:
+            rotor = _rotor_of(self.rec, p, self.args.rotor)
+            vs = recording_vectors(self.rec, p, rotor)
+            span = np.ptp(vs.speed_rpm)
+            b = bode_data(vs, bin_rpm=max(span / 100, 1.0) if span > 1 else None)
+            res[p] = {'vector': vs.label(), 'rotor': rotor,
+                      'bode': self.fig(f'bode_{p}', plots.plot_bode, b),
+                      'polar': self.fig(f'polar_{p}', plots.plot_polar, b)}
+            _write_csv(self.out / f'vectors_{p}.csv',
+                       ['t_s', 'speed_rpm', 'amplitude_um_pp', 'phase_lag_deg'],
+                       [vs.t_s, vs.speed_rpm, vs.amplitude_um_pp, vs.phase_lag_deg])
+            self.lines.append(f'  {p}: {vs.label()} (mean over {len(vs.t_s)} turns, KP {rotor})')
+        self.numbers['bode'] = res
+
+    def _section(self, probes):
+        from .poincare import recording_poincare
+        if self.args.section:
+            at = self.args.section
+        else:
+            both = all(len(self.rec.keyphasors.get(r, ())) >= 3 for r in ('inner', 'outer'))
+            at = 'teq' if both else 'inner'
+            if at == 'teq':
+                try:
+                    return recording_poincare(self.rec, probes, 'teq', self.args.discard)
+                except AnalysisError as exc:
+                    self.lines.append(f'  (T_eq section not possible: {exc}; using inner KP)')
+                    at = 'inner'
+        return recording_poincare(self.rec, probes, at, self.args.discard)
+
+    def poincare(self, probes):
+        from . import plots
+        # Orbit pairs first: the closed-curve test looks at the first two coordinates.
+        ordered = [p for pair in _pairs(probes) for p in pair]
+        ordered += [p for p in probes if p not in ordered]
+        pm = self._section(ordered)
+        cls = pm.classify(tol_m=self.args.tol_um * 1e-6)
+        d = self.fig('poincare', plots.plot_poincare, pm, cls)
+        _write_csv(self.out / 'poincare.csv', ['t_s'] + [f'{p}_um' for p in pm.probes],
+                   [pm.t_s] + [pm.points_um[:, i] for i in range(len(pm.probes))])
+        self.numbers['poincare'] = {'at': pm.at, 'revs_per_point': pm.revs_per_point,
+                                    'n_points': len(pm.t_s), 'probes': list(pm.probes),
+                                    'classification': d['classification']}
+        ev = cls.evidence
+        rpm = self.rec.speed_rpm_at(pm.t_s, 'inner') if self.rec.keyphasors.get('inner') \
+            is not None and len(self.rec.keyphasors['inner']) > 1 else None
+        if rpm is not None and np.ptp(rpm) > 0.01 * np.mean(rpm):
+            note = (f'speed varies {rpm.min():.0f}-{rpm.max():.0f} r/min over the section; '
+                    'the classification assumes steady speed')
+            self.numbers['poincare']['warning'] = note
+            self.lines.append(f'  warning: {note}')
+        extra = [f'curve {ev["curve_fraction"]:.2f}' if 'curve_fraction' in ev else '',
+                 f'K {ev["zero_one_K"]:.2f}' if ev.get('zero_one_K') is not None else '']
+        self.lines.append(f'  Poincaré ({len(pm.t_s)} points at {pm.at}): {cls} '
+                          f'{" ".join(e for e in extra if e)}'.rstrip())
+        self._pm = pm
+
+    def chaos(self, probes):
+        from . import plots
+        from .chaos import zero_one_test
+        from .poincare import recording_poincare
+        pm = getattr(self, '_pm', None)
+        if pm is None:
+            pm = self._section(probes)
+        if len(pm.t_s) < 100 and not self.args.section and pm.at != 'inner':
+            # Once-per-turn samples also qualify (PEERS 4.4) and there are q times more.
+            pm = recording_poincare(self.rec, pm.probes, 'inner', self.args.discard)
+        res = {}
+        for i, p in enumerate(pm.probes):
+            r = zero_one_test(pm.points[:, i])
+            res[p] = self.fig(f'zero_one_{p}', plots.plot_zero_one, r,
+                              title=f'0-1 test {p} at {pm.at}: {r.verdict}')
+            self.lines.append(f'  0-1 test {p}: K = {r.K:.3f} ({r.verdict}, {r.n_samples} '
+                              f'samples at {pm.at})')
+        self.numbers['chaos'] = res
+
+
+def main(argv=None):
+    args = _parser().parse_args(argv)
+    try:
+        from .recording import load_recording
+        what, explicit = _what(args)
+        rec = load_recording(args.bag, probes=args.probe, start=args.start, end=args.end)
+    except AnalysisError as exc:
+        print(f'dualrotor analyze: {exc}', file=sys.stderr)
+        return 2
+    bag = Path(args.bag)
+    out = Path(args.out) if args.out else Path(f'{bag.stem if bag.suffix else bag.name}-analysis')
+    out.mkdir(parents=True, exist_ok=True)
+    run = _Run(rec, args, out)
+    print(f'{args.bag}: {len(rec.probe_names)} probe(s) at {rec.fs:g} Hz, window '
+          f'{rec.t_start:.4g}-{rec.t_end:.4g} s; keyphasors: '
+          + ', '.join(f'{r} {len(v)}' for r, v in rec.keyphasors.items()))
+    failed, skipped = [], []
+    for w in what:
+        try:
+            getattr(run, w.replace('-', '_'))(rec.probe_names)
+        except AnalysisError as exc:
+            (failed if explicit else skipped).append((w, str(exc)))
+            print(f'  {w}: {"FAILED" if explicit else "skipped"}: {exc}',
+                  file=sys.stderr if explicit else sys.stdout)
+        else:
+            while run.lines:
+                print(run.lines.pop(0))
+    summary = {'bag': str(args.bag), 'fs_hz': rec.fs, 'window_s': [rec.t_start, rec.t_end],
+               'probes': rec.probe_names, 'rig_info': rec.rig_info,
+               'keyphasor_counts': {r: len(v) for r, v in rec.keyphasors.items()},
+               'results': run.numbers, 'skipped': dict(skipped), 'failed': dict(failed),
+               'files': [str(f) for f in run.files]}
+    with open(out / 'summary.json', 'w') as fh:
+        json.dump(_jsonable(summary), fh, indent=1, ensure_ascii=False)
+    print(f'wrote {len(run.files)} figure(s), summary.json and CSV tables to {out}/')
+    return 1 if failed else 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
