@@ -68,3 +68,16 @@ def test_top_level_dispatch(steady_bag, tmp_path):
     from dualrotor_ros.cli import main as top
     assert top(['analyze', str(steady_bag), '--what', 'spectrum', '--probe', 'outer_rotor_x',
                 '--out', str(tmp_path / 'x')]) == 0
+
+
+def test_timebase_and_no_ros_import(steady_bag, tmp_path):
+    import subprocess
+    import sys
+    code = ('import sys; from dualrotor_ros.analysis.cli import main; '
+            f'rc = main([{str(steady_bag)!r}, "--what", "timebase,orbit", '
+            f'"--out", {str(tmp_path / "t")!r}]); '
+            'bad = [m for m in sys.modules if m.startswith(("rclpy", "dualrotor_ros.nodes"))]; '
+            'print("BAD", bad); sys.exit(rc or bool(bad))')
+    res = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert 'BAD []' in res.stdout and (tmp_path / 't' / 'timebase.png').exists()

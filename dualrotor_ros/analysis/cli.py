@@ -13,7 +13,7 @@ import numpy as np
 
 from .errors import AnalysisError
 
-WHAT = ('orbit', 'spectrum', 'full-spectrum', 'waterfall', 'bode', 'poincare', 'chaos')
+WHAT = ('timebase', 'orbit', 'spectrum', 'full-spectrum', 'waterfall', 'bode', 'poincare', 'chaos')
 
 
 def _parser():
@@ -115,6 +115,21 @@ class _Run:
         return numbers
 
     # -- tasks ------------------------------------------------------------------------------
+    def timebase(self, probes):
+        from . import plots
+        rotor = self.args.rotor or 'inner'
+        sub = self._last_revs(rotor)
+        kp = np.asarray(sub.keyphasors.get(rotor, ()))
+        kp = kp[(kp >= sub.t_start) & (kp <= sub.t_end)]
+        sig = [(sub.probe(p) - np.mean(sub.probe(p))) * 1e6 for p in probes]
+        self.fig('timebase', plots.plot_timebase, sub.time(), sig, probes, kp,
+                 title=f'Timebase, DC removed (keyphasor marks: {rotor})')
+        self.numbers['timebase'] = {'t_s': [sub.t_start, sub.t_end], 'probes': list(probes),
+                                    'kp_t_s': kp.tolist(),
+                                    'pk_pk_um': {p: float(np.ptp(x)) for p, x in
+                                                 zip(probes, sig)}}
+        self.lines.append(f'  timebase: {sub.duration:.4g} s, {len(probes)} probe(s)')
+
     def orbit(self, probes):
         from . import plots
         from .orbit import recording_orbit

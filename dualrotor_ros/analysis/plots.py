@@ -59,6 +59,7 @@ def plot_orbit(orb, path=None, svg=False, title=''):
 
 
 def plot_timebase(t_s, signals_um, names, kp_t_s=(), path=None, svg=False, title=''):
+    """Stacked traces in µm against time with a vertical mark at each keyphasor."""
     fig = _figure((7.5, 1.6 + 1.3 * len(names)))
     axes = fig.subplots(len(names), 1, sharex=True, squeeze=False)[:, 0]
     for ax, sig, name in zip(axes, signals_um, names):
@@ -180,7 +181,9 @@ def plot_polar(bode, path=None, svg=False, title=''):
     ax = fig.add_subplot(projection='polar')
     ax.set_theta_zero_location('N')
     ax.set_theta_direction(-1)
-    ax.plot(np.radians(bode['polar_lag_deg']), bode['polar_amp_um_pp'], '.-', ms=2, lw=0.6)
+    amp = np.asarray(bode['polar_amp_um_pp'])
+    ax.plot(np.radians(bode['polar_lag_deg']), amp, '.-', ms=4, lw=0.6)
+    ax.set_rlim(0, 1.15 * max(np.nanmax(amp) if len(amp) else 0.0, 1e-9))
     _title(ax, title or f'Polar {bode["probe"]} {bode["order"]}X (µm pp, lag °)')
     save(fig, path, svg)
     return fig, {'speed_rpm': np.asarray(bode['speed_rpm']).tolist(),
