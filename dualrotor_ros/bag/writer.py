@@ -55,6 +55,37 @@ class _Topic:
         self.bytes = 0
 
 
+class _UnbufferedFile:
+    """Every write goes straight to the OS. The mcap writer already batches a whole chunk into
+    one write, and a killed recorder must not lose finished chunks held in a user-space buffer.
+    (Not an io.RawIOBase, which the mcap writer would wrap in a buffer.)"""
+
+    def __init__(self, path):
+        self._raw = open(path, 'xb', buffering=0)
+
+    def write(self, data):
+        view = memoryview(data)
+        while view:
+            view = view[self._raw.write(view):]
+        return len(data)
+
+    def tell(self):
+        return self._raw.tell()
+
+    def flush(self):
+        """Nothing is buffered here."""
+
+    def fileno(self):
+        return self._raw.fileno()
+
+    @property
+    def closed(self):
+        return self._raw.closed
+
+    def close(self):
+        self._raw.close()
+
+
 class _File:
     """One MCAP file of the bag and the statistics metadata.yaml keeps for it."""
 
@@ -254,7 +285,7 @@ class BagWriter:
     def _open_file(self):
         path = os.path.join(self.directory, f'{self.name}_{len(self._files)}.mcap')
         try:
-            stream = open(path, 'xb')
+            stream = _UnbufferedFile(path)
         except OSError as exc:
             raise BagError(f'{path}: cannot create: {exc.strerror or exc}') from exc
         mcap = Writer(stream, chunk_size=self.chunk_size,

@@ -9,8 +9,8 @@ SIGINT/SIGTERM finish the bag (summary, statistics, metadata.yaml); after SIGKIL
 Parameters: output_dir (default recordings/dualrotor_<date-time>), topics (default: what the
 rig publishes, relative names resolved in the node namespace), topics_regex (if set, record every
 matching topic instead of the list), compression (zstd|lz4|none), split_size_bytes,
-split_duration_s (0 = no split), use_sim_time_for_log (log_time from the ROS clock; sets
-use_sim_time), queue_depth, discovery_interval_s.
+split_duration_s (0 = no split), chunk_size (bytes, uncompressed), use_sim_time_for_log
+(log_time from the ROS clock; sets use_sim_time), queue_depth, discovery_interval_s.
 """
 import os
 import re
@@ -25,7 +25,7 @@ from rclpy.parameter import Parameter
 
 from dualrotor_ros import topics as contract
 from dualrotor_ros.bag.errors import BagError
-from dualrotor_ros.bag.writer import BagWriter
+from dualrotor_ros.bag.writer import DEFAULT_CHUNK_SIZE, BagWriter
 from dualrotor_ros.nodes.bag_ros import (message_class, profile_to_dict, subscription_qos,
                                          type_hash_text)
 
@@ -44,6 +44,7 @@ class Recorder(Node):
         self.declare_parameter('compression', 'zstd')
         self.declare_parameter('split_size_bytes', 0)
         self.declare_parameter('split_duration_s', 0.0)
+        self.declare_parameter('chunk_size', DEFAULT_CHUNK_SIZE)
         self.declare_parameter('use_sim_time_for_log', False)
         self.declare_parameter('queue_depth', 1000)
         self.declare_parameter('discovery_interval_s', 0.1)
@@ -58,7 +59,8 @@ class Recorder(Node):
             self.set_parameters([Parameter('use_sim_time', value=True)])
         self.writer = BagWriter(output_dir, compression=param('compression').value,
                                 split_size_bytes=param('split_size_bytes').value or None,
-                                split_duration_s=param('split_duration_s').value or None)
+                                split_duration_s=param('split_duration_s').value or None,
+                                chunk_size=param('chunk_size').value)
         self.get_logger().info(f'recording to {self.writer.directory}')
         self.recorded = {}   # topic -> subscription
         self.started = time.monotonic()
