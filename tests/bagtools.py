@@ -12,7 +12,8 @@ the counts it published to the summary file.
 
 subscribes (reliable) to both topics (and /clock, with use_sim_time), prints `ready` once its
 subscriptions exist, and writes every received message as [topic, sequence, receive time ns],
-the /clock values and node clock readings to the summary file after N messages (or 60 s).
+the /clock values and node clock readings to the summary file after N messages (or when
+nothing arrived for 3 s, or after 60 s).
 """
 import argparse
 import json
@@ -160,8 +161,13 @@ def subscribe(expect, summary_path, clock):
         m.clock.sec * 10**9 + m.clock.nanosec), 100)
     print('ready', flush=True)
     deadline = time.monotonic() + 60.0
+    last_count, last_change = 0, time.monotonic()
     while len(received) < expect and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.1)
+        if len(received) != last_count:
+            last_count, last_change = len(received), time.monotonic()
+        elif received and time.monotonic() - last_change > 3.0:
+            break   # the stream stopped short: report what arrived
     with open(summary_path, 'w') as f:
         json.dump({'received': received, 'clock': clocks, 'node_clock': node_clock}, f)
     node.destroy_node()
@@ -169,7 +175,8 @@ def subscribe(expect, summary_path, clock):
     return 0
 
 
-def write_test_bag(directory, n_blocks=100, compression='zstd', **writer_args):
+def write_test_bag(directory, n_blocks=100, compression='zstd', keyphasor_reliability='best_effort',
+                   **writer_args):
     """A bag written without ROS: displacement blocks + keyphasors, interleaved in time."""
     from dualrotor_ros.bag.cdr import encode
     from dualrotor_ros.bag.qos import qos_dict
@@ -179,7 +186,7 @@ def write_test_bag(directory, n_blocks=100, compression='zstd', **writer_args):
     with BagWriter(directory, compression=compression, **writer_args) as writer:
         writer.add_topic('/displacement', 'sensor_msgs/msg/PointCloud2', [qos_dict()])
         writer.add_topic('/inner/keyphasor', 'sensor_msgs/msg/TimeReference',
-                         [qos_dict(reliability='best_effort')])
+                         [qos_dict(reliability=keyphasor_reliability)])
         for seq in range(n_blocks):
             t = t0 + seq * 20_000_000
             writer.write('/displacement', encode('sensor_msgs/msg/PointCloud2', block_dict(seq)),
