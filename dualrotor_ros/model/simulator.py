@@ -1,0 +1,243 @@
+"""The block-stepping simulator: what the ROS node, the offline runs and the sweeps drive.
+
+``Simulator.advance(n)`` runs ``n`` output samples worth of RK4 steps through the compiled
+kernel and hands back a ``Block`` of views into buffers allocated once. The simulator owns the
+persistent state (positions, velocities, wrapped angles, drive), so cutting a run into blocks of
+any size gives the same samples.
+"""
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import layout as L
+from .kernels import advance_block, empty_work, init_trig
+from .parameters import PARAMETER_SPECS, ParameterError
+from .probes import default_probes, readout_matrix
+from .statics import static_equilibrium
+
+ROTORS = ('inner', 'outer')
+
+
+class SimulationDiverged(RuntimeError):
+    """The state left its physical bounds or became non-finite; the run must be reset."""
+
+    def __init__(self, time_s, state_name, value, samples_completed):
+        self.time_s = time_s
+        self.state_name = state_name
+        self.value = value
+        self.samples_completed = samples_completed
+        super().__init__(f'simulation diverged at t = {time_s:.6f} s: {state_name} = {value:.4g} '
+                         f'left its bound (non-finite or beyond the divergence limit)')
+
+
+@dataclass
+class Block:
+    """Samples of one block. Arrays are views, valid until the next ``advance``."""
+
+    first_sample: int          # index of the first sample since reset
+    t0: float                  # s, sim time of the first sample
+    sample_period: float       # s
+    probe: np.ndarray          # (n, n_probes) m
+    q: np.ndarray              # (n, 14) positions (m, rad)
+    speed: np.ndarray          # (n, 2) rad/s, inner and outer
+    angle: np.ndarray          # (n, 2) rad, rotor angles mod 2 pi
+    contact_load: np.ndarray   # (n, 4) N, total ball load per bearing
+    keyphasor: tuple           # (inner, outer) arrays of once-per-turn times, s (sim clock)
+
+    @property
+    def n(self):
+        return self.probe.shape[0]
+
+    def times(self):
+        return self.t0 + self.sample_period * np.arange(self.n)
+
+
+class Simulator:
+    """The dual-rotor model with speed drive, probes and keyphasors, stepped by blocks."""
+
+    def __init__(self, params, probes=None, max_block_samples=4096, freeze_cage=False,
+                 initial_positions=None):
+        self.params = params
+        self.probes = tuple(probes) if probes is not None else default_probes(params)
+        self.max_block_samples = int(max_block_samples)
+        self.freeze_cage = freeze_cage
+        self._initial_positions = initial_positions
+        self._build_tables()
+        n, p = self.max_block_samples, len(self.probes)
+        self._out_probe = np.zeros((n, p))
+        self._out_q = np.zeros((n, L.N_DOF))
+        self._out_speed = np.zeros((n, 2))
+        self._out_angle = np.zeros((n, 2))
+        self._out_load = np.zeros((n, L.N_BEARINGS))
+        # At most one crossing per step (dt * max_speed <= 0.1 rad), so size by revolutions.
+        revs = n * self.sample_period * params['drive.max_speed'] / (2 * math.pi)
+        self._kp_times = np.zeros((2, int(math.ceil(revs)) + 4))
+        self._kp_count = np.zeros(2, dtype=np.int64)
+        self._work = empty_work()
+        self._status = np.zeros(3, dtype=np.int64)
+        self.z = np.zeros(L.N_STATE)
+        self.ang = np.zeros(L.N_ANGLES)
+        self.trig = np.zeros((2, L.N_TRIG))
+        self.drive = np.zeros((2, 3))
+        self.reset()
+
+    # -- configuration ---------------------------------------------------------------------
+    def _build_tables(self):
+        p = self.params
+        self.dt = p['simulation.dt']
+        self.steps_per_sample = p.steps_per_sample
+        self.sample_period = self.dt * self.steps_per_sample
+        self.P = p.scalar_vector()
+        self.B = p.bearing_table(freeze_cage=self.freeze_cage)
+        self.balls = p.ball_table()
+        self.inv_mass = np.concatenate([1.0 / p.mass_vector(), np.zeros(L.N_DOF)])
+        self.W = readout_matrix(self.probes, p)
+        self.periods = np.array([2 * math.pi, 2 * math.pi]
+                                + [2 * math.pi / p[f'bearing_{b}.n_balls'] for b in (1, 2, 3, 4)]
+                                + [2 * math.pi, 2 * math.pi])
+        lim = p['simulation.divergence_limit']
+        # Velocities are bounded through the positions; a non-finite one shows up as NaN anyway.
+        self.limits = np.concatenate([np.full(L.N_DOF, lim), np.full(L.N_DOF, np.inf)])
+
+    @property
+    def probe_names(self):
+        return tuple(pr.name for pr in self.probes)
+
+    @property
+    def time(self):
+        return self.sample_index * self.sample_period
+
+    def reset(self, positions=None):
+        """Back to t = 0: static equilibrium (or ``positions``), initial speeds and angles."""
+        p = self.params
+        if positions is None:
+            positions = self._initial_positions
+        if positions is None:
+            positions = static_equilibrium(p)
+        self.z[:] = 0.0
+        self.z[:L.N_DOF] = positions
+        self.ang[:] = 0.0
+        self.ang[L.A_PSI_I] = p['rotor_inner.eccentric_angle'] % (2 * math.pi)
+        self.ang[L.A_PSI_II] = p['rotor_outer.eccentric_angle'] % (2 * math.pi)
+        for i, b in enumerate((1, 2, 3, 4)):
+            self.ang[L.A_CAGE1 + i] = p[f'bearing_{b}.cage_phase'] % self.periods[2 + i]
+        init_trig(self.ang, self.trig)
+        for r, rotor in enumerate(ROTORS):
+            w = p[f'drive.{rotor}_speed']
+            self.drive[r] = (w, w, p['drive.max_acceleration'])
+        self.speed_ratio = p['drive.speed_ratio']
+        if self.speed_ratio > 0:
+            self.drive[1, :2] = self.speed_ratio * self.drive[0, :2]
+        self.sample_index = 0
+        self.diverged = None
+
+    def set_state(self, z, time_s=None):
+        """Replace positions and velocities (e.g. to carry a sweep's state forward)."""
+        z = np.asarray(z, dtype=float)
+        if z.shape != (L.N_STATE,) or not np.all(np.isfinite(z)):
+            raise ValueError('state must be 28 finite values')
+        self.z[:] = z
+        self.diverged = None
+
+    # -- speed drive -----------------------------------------------------------------------
+    def set_speed_setpoint(self, rotor, omega):
+        """Target speed (rad/s) for 'inner' or 'outer', approached at max_acceleration."""
+        r = ROTORS.index(rotor)
+        omega = float(omega)
+        limit = self.params['drive.max_speed']
+        if not math.isfinite(omega) or omega < 0.0 or omega > limit:
+            raise ParameterError(f'{rotor} speed setpoint {omega!r} rad/s refused: it must be '
+                                 f'finite and within [0, {limit:g}] rad/s (drive.max_speed)')
+        if r == 1 and self.speed_ratio > 0:
+            raise ParameterError(f'outer speed setpoint refused: the outer rotor follows the inner '
+                                 f'one at drive.speed_ratio = {self.speed_ratio:g}')
+        self.drive[r, 1] = omega
+        if r == 0 and self.speed_ratio > 0:
+            self.drive[1, 1] = self.speed_ratio * omega
+
+    def set_speed(self, rotor, omega):
+        """Jump a rotor's speed (and its target) to omega: for sweeps with speed steps."""
+        r = ROTORS.index(rotor)
+        self.drive[r, 0] = self.drive[r, 1] = float(omega)
+
+    def set_max_acceleration(self, accel):
+        accel = float(accel)
+        if not math.isfinite(accel) or accel <= 0.0:
+            raise ParameterError(f'max acceleration {accel!r} rad/s^2 refused: it must be > 0')
+        self.drive[0, 2] = accel
+        self.drive[1, 2] = accel * (self.speed_ratio if self.speed_ratio > 0 else 1.0)
+
+    def set_speed_ratio(self, ratio):
+        ratio = float(ratio)
+        if not math.isfinite(ratio) or ratio < 0.0:
+            raise ParameterError(f'speed ratio {ratio!r} refused: it must be >= 0')
+        self.speed_ratio = ratio
+        if ratio > 0:
+            self.drive[1, 1] = ratio * self.drive[0, 1]
+        self.set_max_acceleration(self.drive[0, 2])
+
+    @property
+    def speeds(self):
+        return self.drive[:, 0].copy()
+
+    @property
+    def setpoints(self):
+        return self.drive[:, 1].copy()
+
+    # -- parameters on a running model -----------------------------------------------------
+    def update_parameters(self, changes):
+        """Apply runtime-changeable model parameters; takes effect at the next block.
+
+        Refuses (ParameterError, nothing applied) keys that are unknown, out of range or not
+        changeable on a running rig (masses, geometry, ball counts, dt, ...).
+        """
+        for key in changes:
+            spec = PARAMETER_SPECS.get(key)
+            if spec is None:
+                raise ParameterError(f"unknown parameter '{key}'")
+            if not spec.runtime:
+                raise ParameterError(f"'{key}' cannot change on a running model; restart with it")
+        new = self.params.replace(changes)   # validates every value
+        self.params = new
+        drive = self.drive.copy()
+        self._build_tables()
+        self.drive[:] = drive
+        self.set_speed_ratio(new['drive.speed_ratio'])
+        self.set_max_acceleration(new['drive.max_acceleration'])
+
+    # -- stepping --------------------------------------------------------------------------
+    def advance(self, n_samples):
+        """Step n_samples sample periods; returns the Block of samples at their starts."""
+        if self.diverged is not None:
+            raise self.diverged
+        n = int(n_samples)
+        if not 0 < n <= self.max_block_samples:
+            raise ValueError(f'n_samples must be in 1..{self.max_block_samples}, got {n_samples}')
+        t0 = self.time
+        done = advance_block(self.z, self.ang, self.trig, self.drive, self.P, self.B, self.balls,
+                             self.inv_mass, self.periods, self.limits, n, self.steps_per_sample,
+                             self.dt, self.W, self._out_probe, self._out_q, self._out_speed,
+                             self._out_angle, self._out_load, self._kp_times, self._kp_count,
+                             self._work, self._status)
+        if self._status[0] != L.STATUS_OK:
+            t_bad = t0 + self._status[1] * self.dt
+            idx = int(self._status[2])
+            self.diverged = SimulationDiverged(t_bad, L.STATE_NAMES[idx], float(self.z[idx]), done)
+            self.sample_index += done
+            raise self.diverged
+        first = self.sample_index
+        self.sample_index += n
+        kp = tuple(t0 + self._kp_times[r, :self._kp_count[r]] for r in range(2))
+        return Block(first, t0, self.sample_period, self._out_probe[:n], self._out_q[:n],
+                     self._out_speed[:n], self._out_angle[:n], self._out_load[:n], kp)
+
+    def run(self, duration_s, block_samples=1024):
+        """Advance by ``duration_s`` (rounded down to whole samples); returns the last Block."""
+        remaining = int(round(duration_s / self.sample_period))
+        block = None
+        while remaining > 0:
+            n = min(remaining, block_samples, self.max_block_samples)
+            block = self.advance(n)
+            remaining -= n
+        return block
