@@ -239,7 +239,8 @@ def init_trig(ang, trig):
         trig[1, k] = math.sin(ang[A_PSI_I + k])
 
 
-@njit(cache=True, fastmath=FAST)
+# nogil: the ROS node's service and parameter callbacks run while a block is stepped.
+@njit(cache=True, nogil=True, fastmath=FAST)
 def advance_block(z, ang, trig, drive, P, B, balls, inv_mass, periods, limits, n_samples,
                   steps_per_sample, dt, W, out_probe, out_q, out_speed, out_angle, out_load,
                   kp_times, kp_count, work, status):
