@@ -48,10 +48,12 @@ def script(name):
     return os.path.join(VENV_BIN, name)
 
 
-def start_publisher(domain_id, duration_s, summary_path, rate_scale=1.0):
+def start_publisher(domain_id, duration_s, summary_path, rate_scale=1.0,
+                    keyphasor_rate_hz=KEYPHASOR_RATE_HZ):
     return subprocess.Popen(
         [sys.executable, os.path.abspath(__file__), 'publish', '--duration', str(duration_s),
-         '--rate-scale', str(rate_scale), '--summary', str(summary_path)],
+         '--rate-scale', str(rate_scale), '--keyphasor-rate', str(keyphasor_rate_hz),
+         '--summary', str(summary_path)],
         env=ros_env(domain_id), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
@@ -80,7 +82,7 @@ def block_sequence(data):
     return int(PROBES.unpack(bytes(data), SAMPLES_PER_BLOCK)[0, 0])
 
 
-def publish(duration_s, rate_scale, summary_path):
+def publish(duration_s, rate_scale, summary_path, keyphasor_rate_hz=KEYPHASOR_RATE_HZ):
     import rclpy
     from rclpy.node import Node
     from sensor_msgs.msg import PointCloud2, PointField, TimeReference
@@ -108,7 +110,7 @@ def publish(duration_s, rate_scale, summary_path):
         return m
 
     periods = {'blocks': 1.0 / (BLOCK_RATE_HZ * rate_scale),
-               'keyphasor': 1.0 / (KEYPHASOR_RATE_HZ * rate_scale)}
+               'keyphasor': 1.0 / (keyphasor_rate_hz * rate_scale)}
     counts = {'blocks': 0, 'keyphasor': 0}
     anchor = time.monotonic()
     end = anchor + duration_s
@@ -205,8 +207,9 @@ if __name__ == '__main__':
     parser.add_argument('--clock', action='store_true')
     parser.add_argument('--duration', type=float, default=3.0)
     parser.add_argument('--rate-scale', type=float, default=1.0)
+    parser.add_argument('--keyphasor-rate', type=float, default=KEYPHASOR_RATE_HZ)
     parser.add_argument('--summary', required=True)
     a = parser.parse_args()
     if a.command == 'subscribe':
         sys.exit(subscribe(a.expect, a.summary, a.clock))
-    sys.exit(publish(a.duration, a.rate_scale, a.summary))
+    sys.exit(publish(a.duration, a.rate_scale, a.summary, a.keyphasor_rate))

@@ -1,7 +1,11 @@
 """recorder: records topics into a rosbag2 (Jazzy) MCAP bag, like `ros2 bag record -s mcap`.
 
 Raw subscriptions: the serialised bytes are written as received, with rosbag2's times
-(log_time = receive time, publish_time = DDS source time). Topics are discovered periodically
+(log_time = receive time, publish_time = DDS source time). The subscriptions live on a hidden
+intake node that no executor waits on; a 20 Hz timer drains them. One executor wake-up per
+message costs ~0.4 ms of Python in rclpy, which is 20 % of a core at the rig's default rate; the
+drain makes it a few % and keeps up at 20x. DDS stamps the receive time, so batching the takes
+does not move log times. Topics are discovered periodically
 and subscribed with QoS adapted to what their publishers offer; the offers are recorded.
 SIGINT/SIGTERM finish the bag (summary, statistics, metadata.yaml); after SIGKILL run
 `dualrotor bag recover`.
@@ -47,7 +51,8 @@ class Recorder(Node):
         self.declare_parameter('chunk_size', DEFAULT_CHUNK_SIZE)
         self.declare_parameter('use_sim_time_for_log', False)
         self.declare_parameter('queue_depth', 1000)
-        self.declare_parameter('discovery_interval_s', 0.1)
+        self.declare_parameter('discovery_interval_s', 0.5)
+        self.declare_parameter('drain_interval_s', 0.05)
         param = self.get_parameter
         output_dir = param('output_dir').value or default_output_dir()
         self.wanted = {self.resolve_topic_name(t) for t in param('topics').value}
@@ -62,11 +67,14 @@ class Recorder(Node):
                                 split_duration_s=param('split_duration_s').value or None,
                                 chunk_size=param('chunk_size').value)
         self.get_logger().info(f'recording to {self.writer.directory}')
-        self.recorded = {}   # topic -> subscription
+        self.recorded = {}   # topic -> (subscription, message class, write function)
+        self.intake = Node('_recorder_intake', namespace=self.get_namespace(),
+                           context=self.context)
         self.started = time.monotonic()
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, 10)
         self.discover()
         self.create_timer(param('discovery_interval_s').value, self.discover)
+        self.create_timer(param('drain_interval_s').value, self.drain)
         self.create_timer(1.0, self.publish_diagnostics)
 
     def selected(self, topic, types):
@@ -108,10 +116,21 @@ class Recorder(Node):
             def on_message(data, info):
                 write(topic, data, info['received_timestamp'], info['source_timestamp'])
         qos = subscription_qos(offered, self.queue_depth)
-        self.recorded[topic] = self.create_subscription(msg_type, topic, on_message, qos,
-                                                        raw=True)
+        subscription = self.intake.create_subscription(msg_type, topic, on_message, qos, raw=True)
+        self.recorded[topic] = (subscription, msg_type, on_message)
         self.get_logger().info(f'recording {topic} ({type_name}, {qos.reliability.name.lower()}'
                                f', {qos.durability.name.lower()})')
+
+    def drain(self):
+        """Write every message waiting in the subscriptions (the executor never sees them)."""
+        for subscription, msg_type, on_message in self.recorded.values():
+            with subscription.handle:
+                take = subscription.handle.take_message
+                while True:
+                    taken = take(msg_type, True)
+                    if taken is None:
+                        break
+                    on_message(*taken)
 
     def status(self):
         """DiagnosticStatus of the recording: per-topic messages/bytes, file size, splits."""
@@ -132,7 +151,11 @@ class Recorder(Node):
         self.diagnostics_pub.publish(msg)
 
     def finish(self):
-        """Close the bag and log what was recorded."""
+        """Write what is still queued, close the bag and log what was recorded."""
+        try:
+            self.drain()
+        except Exception as exc:   # context already shut down: the queues are gone
+            self.get_logger().debug(f'final drain skipped: {exc}')
         self.writer.close()
         elapsed = time.monotonic() - self.started
         lines = [f'bag finished: {self.writer.directory} ({len(self.writer.files)} file(s), '
@@ -162,6 +185,7 @@ def main(args=None):
             except BagError as exc:
                 print(f'recorder: error: cannot finish the bag: {exc}', file=sys.stderr)
                 exit_code = 1
+            recorder.intake.destroy_node()
             recorder.destroy_node()
         rclpy.try_shutdown()
     return exit_code
