@@ -1,0 +1,141 @@
+"""``dualrotor simulate``: run the model without ROS, as fast as the core allows, into a bag.
+
+Writes the topics, types and message content of a live recording (the rig node and this tool
+share ``streams.py``), so every analysis tool works on both. Header stamps are sim time from 0,
+as on the live rig with its sim clock; log times are the start's wall-clock time plus the sim
+time at which a live rig would have published the message.
+"""
+import argparse
+import math
+import sys
+import time
+
+from tqdm import tqdm
+
+from . import topics as T
+from .bag import cdr
+from .bag.errors import BagError
+from .bag.qos import qos_dict
+from .bag.writer import BagWriter
+from .model import ParameterError, SimulationDiverged, Simulator, load_parameters, scenario_names
+from .streams import (StreamBuilder, StreamConfigError, joint_state_dict, keyphasor_dict,
+                      rig_info_text)
+
+RELIABLE = [qos_dict(reliability='reliable', durability='volatile')]
+LATCHED = [qos_dict(reliability='reliable', durability='transient_local')]
+
+
+def parse_overrides(pairs):
+    out = {}
+    for item in pairs or ():
+        key, sep, value = item.partition('=')
+        if not sep:
+            raise ParameterError(f"--set expects key=value, got '{item}'")
+        try:
+            out[key.strip()] = float(value)
+        except ValueError:
+            raise ParameterError(f"--set {key}: '{value}' is not a number") from None
+    return out
+
+
+class OfflineRecording:
+    """Feeds Simulator blocks through the rig's streams into a BagWriter."""
+
+    def __init__(self, writer, sim, builder, epoch_ns, namespace='/'):
+        self.writer = writer
+        self.sim = sim
+        self.builder = builder
+        self.epoch_ns = epoch_ns
+        ns = namespace.rstrip('/')
+        self.name = {t: (t if t.startswith('/') else f'{ns}/{t}') for t in T.TYPES}
+        for topic in (T.DISPLACEMENT, T.DISPLACEMENT_PREVIEW, T.KEYPHASOR['inner'],
+                      T.KEYPHASOR['outer'], T.JOINT_STATES, T.RIG_INFO):
+            writer.add_topic(self.name[topic], T.TYPES[topic],
+                             LATCHED if topic == T.RIG_INFO else RELIABLE)
+        self.counts = {}
+
+    def _put(self, queue, topic, stamp_ns, message):
+        queue.append((self.epoch_ns + stamp_ns, topic, message))
+
+    def write_info(self):
+        data = cdr.encode(T.TYPES[T.RIG_INFO], {'data': rig_info_text(self.sim, self.builder)})
+        self.writer.write(self.name[T.RIG_INFO], data, self.epoch_ns, self.epoch_ns)
+
+    def write_block(self, block):
+        s = self.builder.streams(block)
+        queue = []
+        # A live rig publishes the block once it has been computed, i.e. at its end.
+        self._put(queue, T.DISPLACEMENT, s.end_ns,
+                  self.builder.displacement_dict(s.displacement_stamp_ns, s.displacement))
+        for ns, values in s.preview:
+            self._put(queue, T.DISPLACEMENT_PREVIEW, ns, self.builder.preview_dict(ns, values))
+        for ns, angles, speeds in s.joint_states:
+            self._put(queue, T.JOINT_STATES, ns, joint_state_dict(ns, angles, speeds))
+        for rotor in T.ROTORS:
+            for ns in s.keyphasor[rotor]:
+                self._put(queue, T.KEYPHASOR[rotor], ns, keyphasor_dict(rotor, ns))
+        queue.sort(key=lambda item: item[0])
+        for log_ns, topic, message in queue:
+            self.writer.write(self.name[topic], cdr.encode(T.TYPES[topic], message), log_ns,
+                              log_ns)
+            self.counts[topic] = self.counts.get(topic, 0) + 1
+        return s.end_ns
+
+
+def build_parser():
+    ap = argparse.ArgumentParser(prog='dualrotor simulate', description=__doc__.split('\n')[0])
+    ap.add_argument('--scenario', default='S2', help='scenario overlay (default S2)')
+    ap.add_argument('--duration', type=float, default=10.0, help='simulated time, s')
+    ap.add_argument('--out', required=True, help='bag directory to create')
+    ap.add_argument('--set', action='append', metavar='KEY=VALUE',
+                    help='override a model parameter (SI units), e.g. bearing_3.clearance=3e-6')
+    ap.add_argument('--publish-rate', type=float, default=50.0, help='blocks per second')
+    ap.add_argument('--preview-rate', type=float, default=200.0, help='preview rate, Hz')
+    ap.add_argument('--compression', default='zstd', choices=('zstd', 'lz4', 'none'))
+    ap.add_argument('--quiet', action='store_true', help='no progress bar')
+    return ap
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    try:
+        if args.scenario not in scenario_names():
+            raise ParameterError(f"unknown scenario '{args.scenario}'; known: "
+                                 f"{', '.join(scenario_names())}")
+        if not (math.isfinite(args.duration) and args.duration > 0):
+            raise ParameterError(f'--duration must be a positive number of seconds, got '
+                                 f'{args.duration}')
+        params = load_parameters(args.scenario, parse_overrides(args.set))
+        sim = Simulator(params)
+        builder = StreamBuilder(sim.probe_names, params['simulation.sample_rate'],
+                                args.publish_rate, args.preview_rate)
+    except (ParameterError, StreamConfigError) as exc:
+        print(f'dualrotor simulate: {exc}', file=sys.stderr)
+        return 2
+    n_blocks = int(math.ceil(args.duration * args.publish_rate - 1e-9))
+    wall0 = time.perf_counter()
+    try:
+        writer = BagWriter(args.out, compression=args.compression,
+                           custom_data={'generator': 'dualrotor simulate',
+                                        'scenario': args.scenario})
+    except BagError as exc:
+        print(f'dualrotor simulate: {exc}', file=sys.stderr)
+        return 2
+    status = 0
+    with writer:
+        rec = OfflineRecording(writer, sim, builder, epoch_ns=time.time_ns())
+        rec.write_info()
+        try:
+            for _ in tqdm(range(n_blocks), desc='simulating', unit='block', disable=args.quiet,
+                          file=sys.stderr):
+                rec.write_block(sim.advance(builder.block_samples))
+        except SimulationDiverged as exc:
+            print(f'dualrotor simulate: {exc}; the bag holds everything before it',
+                  file=sys.stderr)
+            status = 1
+    wall = time.perf_counter() - wall0
+    print(f'wrote {args.out}: {sim.time:.3f} s of scenario {args.scenario} in {wall:.1f} s '
+          f'({sim.time / wall:.1f}x real time); messages: '
+          + ', '.join(f'{t} {n}' for t, n in rec.counts.items()))
+    return status
+
