@@ -85,4 +85,4 @@ drive:                       # initial speeds and the speed controller
 simulation:
   dt: 5.0e-6                 # s fixed RK4 step (spec section 9: accuracy, not stability, limits it)
   sample_rate: 10000.0       # Hz output sample rate; must divide 1/dt
-  divergence_limit: 5.0e-3   # m |displacement| (or rad for angles) beyond which the run has diverged
+  divergence_limit: 5.0e-3   # m |displacement| (tilt: at the farthest bearing) that means divergence

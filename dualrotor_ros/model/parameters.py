@@ -107,7 +107,8 @@ PARAMETER_SPECS = {s.name: s for s in (
         ParameterSpec('simulation.sample_rate', 'Hz', 0.0, 1e6, 'output sample rate',
                       low_inclusive=False),
         ParameterSpec('simulation.divergence_limit', 'm', 0.0, 1.0,
-                      '|displacement| (rad for tilts) that counts as divergence',
+                      '|displacement| that counts as divergence (tilts: the same at the '
+                      'farthest bearing station)',
                       low_inclusive=False, runtime=True),
     ]
 )}

@@ -97,8 +97,11 @@ class Simulator:
                                 + [2 * math.pi / p[f'bearing_{b}.n_balls'] for b in (1, 2, 3, 4)]
                                 + [2 * math.pi, 2 * math.pi])
         lim = p['simulation.divergence_limit']
+        # A tilt diverges when it moves the farthest bearing station by more than the limit.
         # Velocities are bounded through the positions; a non-finite one shows up as NaN anyway.
+        tilt_lim = lim / max(p[f'layout.l{i}'] for i in range(1, 6))
         self.limits = np.concatenate([np.full(L.N_DOF, lim), np.full(L.N_DOF, np.inf)])
+        self.limits[list(L.ROTATIONAL_DOFS)] = tilt_lim
 
     @property
     def probe_names(self):
