@@ -1,0 +1,78 @@
+"""Largest Lyapunov exponent of the model from two nearby trajectories (MODEL-SPEC section 9).
+
+A shadow simulator runs in lockstep with the reference one, offset by d0 in state space. After
+every renormalisation interval (T_eq in the sweeps) the separation d is measured with the norm
+over positions plus ``velocity_weight`` times the velocities, log(d / d0) is accumulated and the
+shadow is pulled back to distance d0 along the same direction (Benettin's method). The average
+growth rate is lambda in 1/s: < -0.5 periodic, about 0 quasi-periodic, > 2 chaotic (spec 9).
+"""
+import math
+
+import numpy as np
+
+from dualrotor_ros.model import Simulator
+from dualrotor_ros.model import layout as L
+
+
+def separation(z_a, z_b, velocity_weight=1e-3):
+    """Spec section 9 norm of z_a - z_b: positions (m, rad) plus weighted velocities."""
+    d = np.asarray(z_a, float) - np.asarray(z_b, float)
+    d[L.N_DOF:] *= velocity_weight
+    return float(np.linalg.norm(d))
+
+
+class TangentPair:
+    """A reference Simulator and its shadow; ``advance`` steps both and renormalises.
+
+    The shadow copies the reference's phases (rotor and cage angles, drive, clock), so both see
+    the same forcing; only the state differs. Default first offset: d0 on x_I (PAPER-FIT 3).
+    """
+
+    def __init__(self, sim, d0=1e-9, velocity_weight=1e-3, direction=None):
+        self.sim = sim
+        self.d0 = float(d0)
+        self.velocity_weight = float(velocity_weight)
+        shadow = Simulator(sim.params, probes=sim.probes, max_block_samples=sim.max_block_samples)
+        shadow.ang[:] = sim.ang
+        shadow.trig[:] = sim.trig
+        shadow.drive[:] = sim.drive
+        shadow.speed_ratio = sim.speed_ratio
+        shadow.sample_index = sim.sample_index
+        self.shadow = shadow
+        if direction is None:
+            direction = np.zeros(L.N_STATE)
+            direction[0] = 1.0
+        direction = np.asarray(direction, float)
+        self._set_offset(direction / separation(direction, 0.0, self.velocity_weight))
+        self.log_sum = 0.0
+        self.elapsed_s = 0.0
+        self.intervals = 0
+
+    def _set_offset(self, unit):
+        self.shadow.set_state(self.sim.z + self.d0 * unit)
+
+    def advance(self, n_samples):
+        """Advance both by n_samples and renormalise; returns the reference's Block."""
+        block = self.sim.advance(n_samples)
+        self.shadow.advance(n_samples)
+        d = separation(self.shadow.z, self.sim.z, self.velocity_weight)
+        if not (math.isfinite(d) and d > 0.0):
+            raise FloatingPointError(f'trajectory separation became {d!r}')
+        self.log_sum += math.log(d / self.d0)
+        self.elapsed_s += n_samples * self.sim.sample_period
+        self.intervals += 1
+        self._set_offset((self.shadow.z - self.sim.z) / d)
+        return block
+
+    @property
+    def exponent(self):
+        """lambda (1/s) averaged over the intervals so far."""
+        return self.log_sum / self.elapsed_s if self.elapsed_s > 0 else float('nan')
+
+
+def largest_lyapunov(sim, interval_samples, n_intervals, **kw):
+    """lambda (1/s) over n_intervals renormalisation intervals, starting from sim's state."""
+    pair = TangentPair(sim, **kw)
+    for _ in range(int(n_intervals)):
+        pair.advance(interval_samples)
+    return pair.exponent
