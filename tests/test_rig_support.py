@@ -1,0 +1,207 @@
+"""Helpers for the rig tests (no tests here): the rig as a subprocess running the `rig` console
+script, and an in-process probe node on the same ROS_DOMAIN_ID that records what arrives, calls
+the rig's services and sets its parameters."""
+import signal
+import subprocess
+import tempfile
+import threading
+import time
+
+import numpy as np
+import rclpy
+import yaml
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.srv import SetParameters
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState, PointCloud2, TimeReference
+from std_msgs.msg import Float64, String
+
+from bagtools import REPO, ros_env, script
+from dualrotor_ros import topics as T
+
+STARTUP_TIMEOUT_S = 120.0   # a changed model kernel is recompiled by numba on first use
+
+
+class RigProcess:
+    """`rig --ros-args ...` in its own process; its log goes to a file (no pipe to fill)."""
+
+    def __init__(self, domain_id, *params, params_file=None, command='rig', args=()):
+        self.log = tempfile.NamedTemporaryFile('w+', suffix=f'.{command}.log')
+        ros_args = ['--ros-args'] + (['--params-file', params_file] if params_file else [])
+        for p in params:
+            ros_args += ['-p', p]
+        self.proc = subprocess.Popen([script(command), *args, *ros_args],
+                                     env=ros_env(domain_id), stdout=self.log,
+                                     stderr=subprocess.STDOUT, text=True, cwd=REPO)
+
+    def output(self):
+        with open(self.log.name) as f:
+            return f.read()
+
+    def stop(self, timeout=30.0):
+        """SIGINT, wait for a clean exit; returns (exit code, log)."""
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        return self.proc.returncode, self.output()
+
+
+class Received:
+    """(receive time monotonic s, message) per topic, appended by the probe's spin thread."""
+
+    def __init__(self):
+        self.items = {}
+
+    def add(self, topic, msg):
+        self.items.setdefault(topic, []).append((time.monotonic(), msg))
+
+    def get(self, topic):
+        return list(self.items.get(topic, []))
+
+    def count(self, topic):
+        return len(self.items.get(topic, []))
+
+
+class Probe:
+    """A node in this test process subscribed (reliable) to the rig's topics."""
+
+    TOPICS = {T.DISPLACEMENT: PointCloud2, T.DISPLACEMENT_PREVIEW: JointState,
+              T.KEYPHASOR['inner']: TimeReference, T.KEYPHASOR['outer']: TimeReference,
+              T.JOINT_STATES: JointState, T.DIAGNOSTICS: DiagnosticArray, T.CLOCK: Clock}
+
+    def __init__(self, domain_id, node_name='rig'):
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = Node('rig_test_probe', context=self.context)
+        self.rig = '/' + node_name
+        self.received = Received()
+        self.subscriptions = {
+            topic: self.node.create_subscription(
+                msg_type, topic, lambda m, t=topic: self.received.add(t, m),
+                QoSProfile(depth=1000))
+            for topic, msg_type in self.TOPICS.items()}
+        self.node.create_subscription(String, T.RIG_INFO, lambda m: self.received.add(
+            T.RIG_INFO, m), QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        self.setpoint = {r: self.node.create_publisher(Float64, T.SPEED_SETPOINT[r], 10)
+                         for r in T.ROTORS}
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.spinning = True
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self):
+        while self.spinning:
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def close(self):
+        self.spinning = False
+        self.thread.join(timeout=5)
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+    def keep_only(self, *topics):
+        """Drop the other subscriptions (receiving everything costs CPU the rig may need)."""
+        for topic in set(self.subscriptions) - set(topics):
+            self.node.destroy_subscription(self.subscriptions.pop(topic))
+
+    # -- waiting and recording -------------------------------------------------------------
+    def wait_for(self, predicate, timeout, what):
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > deadline:
+                raise AssertionError(f'timed out after {timeout:g} s waiting for {what}')
+            time.sleep(0.02)
+
+    def wait_started(self, rig):
+        """Until the rig publishes blocks and our setpoint publishers are matched."""
+        def started():
+            if rig.proc.poll() is not None:
+                raise AssertionError(f'rig exited early:\n{rig.output()}')
+            return (self.received.count(T.DISPLACEMENT) > 0
+                    and all(p.get_subscription_count() > 0 for p in self.setpoint.values()))
+        self.wait_for(started, STARTUP_TIMEOUT_S, 'the first displacement block')
+
+    def clear(self):
+        self.received.items = {k: v for k, v in self.received.items.items() if k == T.RIG_INFO}
+
+    def record(self, seconds):
+        """Clear, collect for `seconds`, return what arrived."""
+        self.clear()
+        time.sleep(seconds)
+        return self.received
+
+    # -- rig control -----------------------------------------------------------------------
+    def call(self, srv_type, name, request, timeout=10.0):
+        client = self.node.create_client(srv_type, f'{self.rig}/{name}')
+        try:
+            self.wait_for(client.service_is_ready, timeout, f'service {name}')
+            future = client.call_async(request)
+            self.wait_for(future.done, timeout, f'the {name} response')
+            return future.result()
+        finally:
+            self.node.destroy_client(client)
+
+    def set_parameters(self, **values):
+        """Set rig parameters (dotted names as keys with '__' for '.'); returns the results."""
+        request = SetParameters.Request(parameters=[
+            Parameter(k.replace('__', '.'), value=v).to_parameter_msg()
+            for k, v in values.items()])
+        return self.call(SetParameters, 'set_parameters', request).results
+
+    def send_setpoint(self, rotor, omega):
+        self.setpoint[rotor].publish(Float64(data=float(omega)))
+
+    def rig_info(self):
+        self.wait_for(lambda: self.received.count(T.RIG_INFO) > 0, 10.0, 'rig_info')
+        return yaml.safe_load(self.received.get(T.RIG_INFO)[-1][1].data)
+
+
+# -- decoding --------------------------------------------------------------------------------
+def stamp_ns(msg):
+    return T.stamp_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
+
+
+def block_samples(msg):
+    """(width, n_probes) float64 of a displacement block."""
+    layout = T.PointCloudLayout(tuple(f.name for f in msg.fields))
+    return layout.unpack(bytes(msg.data), msg.width)
+
+
+def diagnostic_values(msg):
+    status = msg.status[0]
+    return status, {kv.key: kv.value for kv in status.values}
+
+
+def rig_diagnostics(received):
+    """(status, values) of the rig's diagnostics (the recorder publishes on the topic too)."""
+    return [diagnostic_values(m) for _, m in received.get(T.DIAGNOSTICS)
+            if m.status and m.status[0].name.endswith('/rig')]
+
+
+def assert_contiguous(blocks, period_ns):
+    """Every block starts where the previous one ended; returns the stamps (ns)."""
+    stamps = np.array([stamp_ns(m) for _, m in blocks], dtype=np.int64)
+    widths = np.array([m.width for _, m in blocks], dtype=np.int64)
+    assert len(stamps) > 1, 'fewer than two displacement blocks'
+    gaps = np.nonzero(stamps[1:] != stamps[:-1] + widths[:-1] * period_ns)[0]
+    assert gaps.size == 0, (
+        f'{gaps.size} discontinuities, first after block {gaps[:1]}: stamps '
+        f'{stamps[gaps[0]:gaps[0] + 2].tolist() if gaps.size else ""}')
+    return stamps
+
+
+def speeds_from(received):
+    """(stamps s, speeds (n, 2) rad/s) of joint_states."""
+    js = received.get(T.JOINT_STATES)
+    return (np.array([stamp_ns(m) for _, m in js]) * 1e-9,
+            np.array([list(m.velocity) for _, m in js]))
