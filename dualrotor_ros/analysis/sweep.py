@@ -249,11 +249,11 @@ def run_direction(task):
 
 
 def run_task(task):
-    """Worker entry point (picklable): (rows, point_rows) of one independent run."""
+    """Worker entry point (picklable): (sweep name, rows, point_rows) of one independent run."""
     if task['kind'] == 'bifurcation':
         row, point_rows, _ = run_point(task)
-        return [row], point_rows
-    return run_direction(task)
+        return task.get('name'), [row], point_rows
+    return (task.get('name'),) + run_direction(task)
 
 
 def make_tasks(spec):
@@ -328,36 +328,49 @@ def _dask_results(tasks, scheduler):
             yield fut.result()
 
 
-def run_sweep(spec, out_dir, jobs=None, scheduler=None, progress=True):
-    """Run (or resume) a sweep; returns the paths of its CSV, points CSV and figure.
+def run_sweeps(specs, out_dir, jobs=None, scheduler=None, progress=True):
+    """Run (or resume) sweeps in one worker pool; returns {name: (csv, points csv, figure)}.
 
     Rows already in ``<out_dir>/<name>.csv`` are skipped; new rows are appended as each run
-    finishes, and the file is sorted once everything is in.
+    finishes, and the files are sorted and the figures drawn once everything is in.
     """
     from tqdm import tqdm
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    csv_path = out_dir / f'{spec.name}.csv'
-    pts_path = out_dir / f'{spec.name}_points.csv'
-    done = {row_key(r) for r in read_rows(csv_path)}
-    tasks = [t for t in make_tasks(spec) if not set(task_keys(t)) <= done]
+    paths = {s.name: (out_dir / f'{s.name}.csv', out_dir / f'{s.name}_points.csv',
+                      out_dir / f'{s.name}.png') for s in specs}
+    if len(paths) != len(specs):
+        raise ValueError('sweeps run together need distinct names')
+    done = {name: {row_key(r) for r in read_rows(p[0])} for name, p in paths.items()}
+    tasks = []
+    for spec in specs:
+        tasks += [t | {'name': spec.name} for t in make_tasks(spec)
+                  if not set(task_keys(t)) <= done[spec.name]]
+    tasks.sort(key=lambda t: t['kind'] != 'resonance')    # longest runs first
     jobs = jobs or os.cpu_count() or 1
     results = (_dask_results(tasks, scheduler) if scheduler
                else _local_results(tasks, min(jobs, max(len(tasks), 1))))
-    with tqdm(total=len(tasks), desc=spec.name, unit='run', disable=not progress,
+    desc = specs[0].name if len(specs) == 1 else f'{len(specs)} sweeps'
+    with tqdm(total=len(tasks), desc=desc, unit='run', disable=not progress,
               file=sys.stderr) as bar:
-        for rows, point_rows in results:
-            rows = [r for r in rows if row_key(r) not in done]
-            _append(csv_path, COLUMNS, rows)
+        for name, rows, point_rows in results:
+            csv_path, pts_path, _ = paths[name]
+            _append(csv_path, COLUMNS, [r for r in rows if row_key(r) not in done[name]])
             if point_rows:
                 _append(pts_path, POINT_COLUMNS, point_rows)
             bar.update()
-    _sort_csv(csv_path, COLUMNS)
-    if pts_path.exists():
-        _sort_csv(pts_path, POINT_COLUMNS)
-    fig_path = out_dir / f'{spec.name}.png'
-    plot_sweep(read_rows(csv_path), read_rows(pts_path), fig_path, title=spec.name)
-    return csv_path, pts_path, fig_path
+    for name, (csv_path, pts_path, fig_path) in paths.items():
+        if csv_path.exists():
+            _sort_csv(csv_path, COLUMNS)
+        if pts_path.exists():
+            _sort_csv(pts_path, POINT_COLUMNS)
+        plot_sweep(read_rows(csv_path), read_rows(pts_path), fig_path, title=name)
+    return paths
+
+
+def run_sweep(spec, out_dir, jobs=None, scheduler=None, progress=True):
+    """One sweep (see run_sweeps); returns the paths of its CSV, points CSV and figure."""
+    return run_sweeps([spec], out_dir, jobs, scheduler, progress)[spec.name]
 
 
 def _sort_key(row):
@@ -478,6 +491,7 @@ def plot_resonance(rows, path=None, title='', amplitude=None):
 def plot_sweep(rows, point_rows, path, title=''):
     if not rows:
         return None
+    path.parent.mkdir(parents=True, exist_ok=True)
     if rows[0]['parameter'] in SPEED_PARAMETERS:
         return plot_resonance(rows, path, title)
     return plot_bifurcation(rows, point_rows, path, title)
