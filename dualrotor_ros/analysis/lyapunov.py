@@ -6,11 +6,11 @@ over positions plus ``velocity_weight`` times the velocities, log(d / d0) is acc
 shadow is pulled back to distance d0 along the same direction (Benettin's method). The average
 growth rate is lambda in 1/s: < -0.5 periodic, about 0 quasi-periodic, > 2 chaotic (spec 9).
 """
+import copy
 import math
 
 import numpy as np
 
-from dualrotor_ros.model import Simulator
 from dualrotor_ros.model import layout as L
 
 
@@ -24,21 +24,15 @@ def separation(z_a, z_b, velocity_weight=1e-3):
 class TangentPair:
     """A reference Simulator and its shadow; ``advance`` steps both and renormalises.
 
-    The shadow copies the reference's phases (rotor and cage angles, drive, clock), so both see
-    the same forcing; only the state differs. Default first offset: d0 on x_I (PAPER-FIT 3).
+    The shadow is a deep copy of the reference (rotor and cage angles, drive, clock), so both
+    see the same forcing; only the state differs. Default first offset: d0 on x_I (PAPER-FIT 3).
     """
 
     def __init__(self, sim, d0=1e-9, velocity_weight=1e-3, direction=None):
         self.sim = sim
         self.d0 = float(d0)
         self.velocity_weight = float(velocity_weight)
-        shadow = Simulator(sim.params, probes=sim.probes, max_block_samples=sim.max_block_samples)
-        shadow.ang[:] = sim.ang
-        shadow.trig[:] = sim.trig
-        shadow.drive[:] = sim.drive
-        shadow.speed_ratio = sim.speed_ratio
-        shadow.sample_index = sim.sample_index
-        self.shadow = shadow
+        self.shadow = copy.deepcopy(sim)
         if direction is None:
             direction = np.zeros(L.N_STATE)
             direction[0] = 1.0
