@@ -439,12 +439,12 @@ def main(args=None):
         pass
     finally:
         node.stop()
-        executor.shutdown()
         # rclpy 7.1's Executor.shutdown() does not wait for running callbacks: wait for the
-        # pool's tasks so that none touches the node while it is destroyed.
+        # pool's tasks so that none touches the node or the executor while they go away.
         deadline = time.monotonic() + 2.0
         while any(not task.done() for task in executor._futures) and time.monotonic() < deadline:
             time.sleep(0.01)
+        executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
     return 0

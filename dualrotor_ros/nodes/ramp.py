@@ -1,0 +1,219 @@
+"""ramp: speed ramps for the rig over its setpoint topics (r/min for people, rad/s on the wire).
+
+    ramp --rotor inner --from-rpm 0 --to-rpm 12000 --rate-rpm-per-s 100     # run-up
+    ramp --rotor inner --to-rpm 0 --rate-rpm-per-s 200                      # coast-down
+    ramp --profile dwell.yaml                                                # a profile
+
+Without --from-rpm a ramp starts from the rotor's current speed (from joint_states). A profile
+is a YAML list of steps, run in order:
+
+    - {rotor: inner, to_rpm: 3000, rate_rpm_per_s: 200}   # ramp (optional from_rpm)
+    - {dwell_s: 10}                                        # hold every setpoint
+    - {rotor: outer, to_rpm: 3600, rate_rpm_per_s: 240}
+
+Timing follows the rig's clock (/clock, use_sim_time), so a rig running faster or slower than
+real time gets the ramp rate in its own seconds; --wall-clock times it by the wall clock.
+Setpoints go out at --publish-rate Hz (reliable) and the command waits for the rig to subscribe.
+"""
+import argparse
+import math
+import sys
+import time
+
+import rclpy
+import yaml
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+
+from dualrotor_ros import topics as T
+
+RAD_S_PER_RPM = 2.0 * math.pi / 60.0
+
+
+class ProfileError(ValueError):
+    pass
+
+
+def parse_profile(steps):
+    """Validate a profile (list of ramp/dwell dicts) -> list of normalised step dicts."""
+    if not isinstance(steps, list) or not steps:
+        raise ProfileError('a profile is a non-empty YAML list of steps')
+    out = []
+    for i, step in enumerate(steps):
+        if not isinstance(step, dict):
+            raise ProfileError(f'step {i + 1}: expected a mapping, got {step!r}')
+        if set(step) == {'dwell_s'}:
+            dwell = _number(step, 'dwell_s', i)
+            if dwell < 0:
+                raise ProfileError(f'step {i + 1}: dwell_s must be >= 0')
+            out.append({'dwell_s': dwell})
+            continue
+        unknown = set(step) - {'rotor', 'from_rpm', 'to_rpm', 'rate_rpm_per_s'}
+        if unknown or 'to_rpm' not in step or 'rate_rpm_per_s' not in step:
+            raise ProfileError(f'step {i + 1}: a ramp has rotor, to_rpm, rate_rpm_per_s and '
+                               f'optionally from_rpm; a dwell has only dwell_s; got {step}')
+        rotor = step.get('rotor', 'inner')
+        if rotor not in T.ROTORS:
+            raise ProfileError(f"step {i + 1}: rotor must be 'inner' or 'outer', got {rotor!r}")
+        ramp = {'rotor': rotor, 'to_rpm': _number(step, 'to_rpm', i),
+                'rate_rpm_per_s': _number(step, 'rate_rpm_per_s', i),
+                'from_rpm': _number(step, 'from_rpm', i) if 'from_rpm' in step else None}
+        if ramp['rate_rpm_per_s'] <= 0:
+            raise ProfileError(f'step {i + 1}: rate_rpm_per_s must be > 0')
+        if ramp['to_rpm'] < 0 or (ramp['from_rpm'] or 0) < 0:
+            raise ProfileError(f'step {i + 1}: speeds must be >= 0 r/min')
+        out.append(ramp)
+    return out
+
+
+def _number(step, key, i):
+    value = step[key]
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ProfileError(f'step {i + 1}: {key} must be a finite number, got {value!r}')
+    return float(value)
+
+
+def ramp_value(from_rpm, to_rpm, rate_rpm_per_s, elapsed_s):
+    """Setpoint (r/min) of a linear ramp elapsed_s after its start."""
+    step = rate_rpm_per_s * max(elapsed_s, 0.0)   # a rig reset moves its clock back
+    if to_rpm >= from_rpm:
+        return min(to_rpm, from_rpm + step)
+    return max(to_rpm, from_rpm - step)
+
+
+class Ramp(Node):
+
+    def __init__(self, steps, publish_rate, wall_clock):
+        super().__init__('ramp', parameter_overrides=[
+            Parameter('use_sim_time', value=not wall_clock)])
+        self.steps = steps
+        self.period = 1.0 / publish_rate
+        self.wall_clock = wall_clock
+        self.pubs = {r: self.create_publisher(Float64, T.SPEED_SETPOINT[r], 10)
+                     for r in T.ROTORS}
+        self.speeds_rpm = None
+        self.create_subscription(JointState, T.JOINT_STATES, self.on_joints, 10)
+
+    def on_joints(self, msg):
+        self.speeds_rpm = [w / RAD_S_PER_RPM for w in msg.velocity]
+
+    def now(self):
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def spin_for(self, seconds):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            rclpy.spin_once(self, timeout_sec=max(0.0, end - time.monotonic()))
+
+    def wait_for_rig(self, timeout):
+        """Until the rig subscribes to the setpoints, its speeds and (sim) clock are known."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            rclpy.spin_once(self, timeout_sec=0.05)
+            if (all(p.get_subscription_count() > 0 for p in self.pubs.values())
+                    and self.speeds_rpm is not None and (self.wall_clock or self.now() > 0)):
+                return True
+        return False
+
+    def publish(self, rotor, rpm):
+        self.pubs[rotor].publish(Float64(data=rpm * RAD_S_PER_RPM))
+
+    def run(self):
+        for step in self.steps:
+            if 'dwell_s' in step:
+                self.get_logger().info(f"dwell {step['dwell_s']:g} s")
+                self.hold(step['dwell_s'])
+            else:
+                self.run_ramp(step)
+
+    def hold(self, seconds):
+        start = self.now()
+        while self.now() - start < seconds:
+            self.spin_for(self.period)
+
+    def run_ramp(self, step):
+        rotor = step['rotor']
+        start_rpm = step['from_rpm']
+        if start_rpm is None:
+            start_rpm = self.speeds_rpm[T.ROTORS.index(rotor)]
+        to_rpm, rate = step['to_rpm'], step['rate_rpm_per_s']
+        self.get_logger().info(f'{rotor}: {start_rpm:.0f} -> {to_rpm:.0f} r/min at '
+                               f'{rate:g} r/min/s ({abs(to_rpm - start_rpm) / rate:.1f} s)')
+        start = self.now()
+        last_report = -math.inf
+        while True:
+            rpm = ramp_value(start_rpm, to_rpm, rate, self.now() - start)
+            self.publish(rotor, rpm)
+            if rpm == to_rpm:
+                break
+            if time.monotonic() - last_report >= 1.0:
+                last_report = time.monotonic()
+                measured = self.speeds_rpm[T.ROTORS.index(rotor)]
+                print(f'{rotor} setpoint {rpm:8.1f} r/min, speed {measured:8.1f} r/min',
+                      flush=True)
+            self.spin_for(self.period)
+
+
+def build_parser():
+    p = argparse.ArgumentParser(prog='ramp', description=__doc__.split('\n\n')[0])
+    p.add_argument('--rotor', choices=T.ROTORS, default='inner')
+    p.add_argument('--from-rpm', type=float, help='start speed (default: the current speed)')
+    p.add_argument('--to-rpm', type=float, help='final speed, r/min (0 for a coast-down)')
+    p.add_argument('--rate-rpm-per-s', type=float, default=100.0, help='ramp rate, r/min/s')
+    p.add_argument('--profile', help='YAML list of ramp and dwell steps (instead of --to-rpm)')
+    p.add_argument('--publish-rate', type=float, default=50.0, help='setpoints per second')
+    p.add_argument('--wall-clock', action='store_true',
+                   help='time the ramp by the wall clock instead of the rig clock (/clock)')
+    p.add_argument('--timeout', type=float, default=30.0, help='wait for the rig, s')
+    return p
+
+
+def steps_from_args(a):
+    if a.profile:
+        with open(a.profile) as f:
+            return parse_profile(yaml.safe_load(f))
+    if a.to_rpm is None:
+        raise ProfileError('give --to-rpm (or --profile)')
+    step = {'rotor': a.rotor, 'to_rpm': a.to_rpm, 'rate_rpm_per_s': a.rate_rpm_per_s}
+    if a.from_rpm is not None:
+        step['from_rpm'] = a.from_rpm
+    return parse_profile([step])
+
+
+def main(args=None):
+    argv = sys.argv if args is None else args
+    a = build_parser().parse_args(rclpy.utilities.remove_ros_args(argv)[1:])
+    try:
+        steps = steps_from_args(a)
+    except (OSError, yaml.YAMLError, ProfileError) as exc:
+        print(f'ramp: error: {exc}', file=sys.stderr)
+        return 2
+    if a.publish_rate <= 0:
+        print('ramp: error: --publish-rate must be > 0', file=sys.stderr)
+        return 2
+    rclpy.init(args=argv)
+    node = None
+    try:
+        node = Ramp(steps, a.publish_rate, a.wall_clock)
+        if not node.wait_for_rig(a.timeout):
+            print(f'ramp: error: no rig (setpoint subscribers, joint_states'
+                  f'{"" if a.wall_clock else ", /clock"}) within {a.timeout:g} s',
+                  file=sys.stderr)
+            return 1
+        node.run()
+        node.spin_for(0.5)   # let the last reliable setpoints reach the rig
+        node.get_logger().info('ramp done')
+        return 0
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 130
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    sys.exit(main())
