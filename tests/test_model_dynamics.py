@@ -95,7 +95,7 @@ def test_bearing_3_action_equals_reaction():
     Q, loads = np.zeros(N_DOF), np.zeros(4)
     cosv, sinv = np.cos(np.full(6, 0.3)), np.sin(np.full(6, 0.3))
     generalized_forces(z, cosv, sinv, 0.0, 0.0, 0.0, 0.0, p.scalar_vector(), p.bearing_table(),
-                       p.ball_table(), Q, loads)
+                       Q, loads)
     assert abs(Q[0]) > 10 and loads[2] > 10 and loads[0] == loads[1] == loads[3] == 0.0
     assert Q[4] == pytest.approx(-Q[0], rel=1e-14)
     assert Q[5] == pytest.approx(-Q[1], rel=1e-14)

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from dualrotor_ros.model import load_parameters
-from dualrotor_ros.model.kernels import bearing_force
+from dualrotor_ros.model.kernels import bearing_force, bearing_tuples
 from dualrotor_ros.model.layout import dof_index
 from dualrotor_ros.model.statics import static_bearing_loads, static_equilibrium, static_residual
 
@@ -60,10 +60,8 @@ def test_equilibrium_with_cage_phase_and_odd_balls():
 
 def force(delta_um, cage, gamma=1e-6, p=None):
     p = p or load_parameters('S2', {'bearing_1.clearance': gamma})
-    B = p.bearing_table()
-    balls = p.ball_table()
     fx, fy, _ = bearing_force(delta_um[0] * UM, delta_um[1] * UM, math.cos(cage),
-                              math.sin(cage), B, balls, 0)
+                              math.sin(cage), bearing_tuples(p.bearing_table())[0])
     return np.array([fx, fy])
 
 

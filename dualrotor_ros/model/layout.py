@@ -20,8 +20,8 @@ ROTATIONAL_DOFS = (2, 3, 6, 7)
 N_P = 28
 
 # Bearing table B, one row per bearing (1, 2, 3, 4 -> rows 0..3).
-(B_NB, B_CB, B_GAMMA, B_EXP, B_CAGE_I, B_CAGE_II, B_CAGE0) = range(7)
-N_B_COLS = 7
+(B_NB, B_CB, B_GAMMA, B_EXP, B_CAGE_I, B_CAGE_II, B_CAGE0, B_COS_STEP, B_SIN_STEP) = range(9)
+N_B_COLS = 9
 N_BEARINGS = 4
 BEARING_NAMES = ('bearing_1', 'bearing_2', 'bearing_3', 'bearing_4')
 

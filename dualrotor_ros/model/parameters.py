@@ -276,6 +276,8 @@ class ModelParameters:
             B[row, L.B_GAMMA] = self[f'bearing_{b}.clearance']
             B[row, L.B_EXP] = self[f'bearing_{b}.contact_exponent']
             B[row, L.B_CAGE0] = self[f'bearing_{b}.cage_phase']
+            B[row, L.B_COS_STEP] = math.cos(2 * math.pi / nb)    # ball j+1 from ball j
+            B[row, L.B_SIN_STEP] = math.sin(2 * math.pi / nb)
             if freeze_cage:
                 continue
             if b in (1, 2):
@@ -286,17 +288,6 @@ class ModelParameters:
             else:
                 B[row, L.B_CAGE_II] = ri / (ri + ro)
         return B
-
-    def ball_table(self):
-        """cos/sin of each ball's offset 2 pi j / N_b from ball 1: (4, 2, max N_b)."""
-        nmax = max(self[f'bearing_{b}.n_balls'] for b in (1, 2, 3, 4))
-        balls = np.zeros((L.N_BEARINGS, 2, nmax))
-        for row, b in enumerate((1, 2, 3, 4)):
-            nb = self[f'bearing_{b}.n_balls']
-            th = 2 * np.pi * np.arange(nb) / nb
-            balls[row, 0, :nb] = np.cos(th)
-            balls[row, 1, :nb] = np.sin(th)
-        return balls
 
     def mass_vector(self):
         v = self._values

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import layout as L
-from .kernels import advance_block, empty_work, init_trig
+from .kernels import advance_block, empty_work
 from .parameters import PARAMETER_SPECS, ParameterError
 from .probes import default_probes, readout_matrix
 from .statics import static_equilibrium
@@ -75,10 +75,10 @@ class Simulator:
         self._kp_times = np.zeros((2, int(math.ceil(revs)) + 4))
         self._kp_count = np.zeros(2, dtype=np.int64)
         self._work = empty_work()
+        self._ztmp = np.zeros(L.N_STATE)
         self._status = np.zeros(3, dtype=np.int64)
         self.z = np.zeros(L.N_STATE)
         self.ang = np.zeros(L.N_ANGLES)
-        self.trig = np.zeros((2, L.N_TRIG))
         self.drive = np.zeros((2, 3))
         self.reset()
 
@@ -90,7 +90,6 @@ class Simulator:
         self.sample_period = self.dt * self.steps_per_sample
         self.P = p.scalar_vector()
         self.B = p.bearing_table(freeze_cage=self.freeze_cage)
-        self.balls = p.ball_table()
         self.inv_mass = np.concatenate([1.0 / p.mass_vector(), np.zeros(L.N_DOF)])
         self.W = readout_matrix(self.probes, p)
         self.periods = np.array([2 * math.pi, 2 * math.pi]
@@ -125,7 +124,6 @@ class Simulator:
         self.ang[L.A_PSI_II] = p['rotor_outer.eccentric_angle'] % (2 * math.pi)
         for i, b in enumerate((1, 2, 3, 4)):
             self.ang[L.A_CAGE1 + i] = p[f'bearing_{b}.cage_phase'] % self.periods[2 + i]
-        init_trig(self.ang, self.trig)
         for r, rotor in enumerate(ROTORS):
             w = p[f'drive.{rotor}_speed']
             self.drive[r] = (w, w, p['drive.max_acceleration'])
@@ -218,11 +216,10 @@ class Simulator:
         if not 0 < n <= self.max_block_samples:
             raise ValueError(f'n_samples must be in 1..{self.max_block_samples}, got {n_samples}')
         t0 = self.time
-        done = advance_block(self.z, self.ang, self.trig, self.drive, self.P, self.B, self.balls,
-                             self.inv_mass, self.periods, self.limits, n, self.steps_per_sample,
+        done = advance_block(self.z, self.ang, self.drive, self.P, self.B, self.inv_mass, self.periods, self.limits, n, self.steps_per_sample,
                              self.dt, self.W, self._out_probe, self._out_q, self._out_speed,
                              self._out_angle, self._out_load, self._kp_times, self._kp_count,
-                             self._work, self._status)
+                             self._work, self._ztmp, self._status)
         if self._status[0] != L.STATUS_OK:
             t_bad = t0 + self._status[1] * self.dt
             idx = int(self._status[2])

@@ -25,17 +25,16 @@ def _forcing_trig(params):
     return np.cos(angles), np.sin(angles)
 
 
-def static_residual(q, params, P=None, B=None, balls=None):
+def static_residual(q, params, P=None, B=None):
     """Generalised force at rest (N, N m) for positions q: zero at equilibrium."""
     P = params.scalar_vector() if P is None else P
     B = params.bearing_table() if B is None else B
-    balls = params.ball_table() if balls is None else balls
     cosv, sinv = _forcing_trig(params)
     z = np.zeros(L.N_STATE)
     z[:L.N_DOF] = q
     out = np.zeros(L.N_DOF)
     loads = np.zeros(L.N_BEARINGS)
-    generalized_forces(z, cosv, sinv, 0.0, 0.0, 0.0, 0.0, P, B, balls, out, loads)
+    generalized_forces(z, cosv, sinv, 0.0, 0.0, 0.0, 0.0, P, B, out, loads)
     return out
 
 
@@ -116,9 +115,8 @@ def static_equilibrium(params, tol=1e-9):
     """Positions q (14) of the static equilibrium, residual below ``tol`` N (or N m)."""
     P = params.scalar_vector()
     B = params.bearing_table()
-    balls = params.ball_table()
     q0 = chain_guess(params)
-    fun = lambda q: static_residual(q, params, P, B, balls)  # noqa: E731
+    fun = lambda q: static_residual(q, params, P, B)  # noqa: E731
     best = q0
     if np.max(np.abs(fun(q0))) > tol:
         for method, opts in (('hybr', {'xtol': 1e-15}), ('lm', {'xtol': 1e-15, 'ftol': 1e-15})):

@@ -1,0 +1,93 @@
+"""``dualrotor bench``: time the stepping kernel through the block API the rig node uses.
+
+Steps the default S2 case (10000/12000 r/min, clearances 1 um) at dt = 5e-6 s in blocks of the
+node's size, reports the median of several repeats (the machine is shared and noisy), and in the
+same run times the baseline a user would otherwise write: scipy's DOP853 on the plain-NumPy
+right-hand side (``reference.py``) at a tolerance that matches the RK4 accuracy.
+"""
+import argparse
+import json
+import statistics
+import sys
+import time
+
+from .parameters import load_parameters
+from .reference import ReferenceModel, solve_reference
+from .simulator import Simulator
+
+
+def measure_kernel(params, block_samples, sim_seconds, repeats, warmup_seconds=0.3):
+    t0 = time.perf_counter()
+    sim = Simulator(params)                  # loads (or compiles) the kernels
+    sim.advance(1)
+    first_call = time.perf_counter() - t0
+    # Time the steady orbit, not the start from rest: loaded balls cost more than idle ones.
+    sim.run(warmup_seconds, block_samples)
+    rates = []
+    n_blocks = max(1, int(round(sim_seconds / (block_samples * sim.sample_period))))
+    for _ in range(repeats):
+        t = time.perf_counter()
+        for _ in range(n_blocks):
+            sim.advance(block_samples)
+        wall = time.perf_counter() - t
+        rates.append(n_blocks * block_samples * sim.steps_per_sample / wall)
+    return first_call, rates, sim.dt
+
+
+def measure_baseline(params, sim_seconds):
+    sim = Simulator(params)
+    ref = ReferenceModel(params)
+    t = time.perf_counter()
+    # rtol 1e-9 gives about the RK4 error at dt = 5e-6 (tests/test_model_dynamics.py).
+    solve_reference(ref, sim.z.copy(), sim_seconds, rtol=1e-9, atol=1e-13)
+    return sim_seconds / (time.perf_counter() - t)
+
+
+def run(scenario='S2', dt=5e-6, block_samples=200, sim_seconds=1.0, repeats=5,
+        baseline_seconds=0.005):
+    params = load_parameters(scenario, {'simulation.dt': dt})
+    first_call, rates, dt = measure_kernel(params, block_samples, sim_seconds, repeats)
+    steps = statistics.median(rates)
+    rtf = steps * dt
+    base_rtf = measure_baseline(params, baseline_seconds)
+    return {
+        'scenario': scenario,
+        'dt': dt,
+        'steps_per_second': steps,
+        'real_time_factor': rtf,
+        'baseline_real_time_factor': base_rtf,
+        'speedup_vs_baseline': rtf / base_rtf,
+        'steps_per_second_min': min(rates),
+        'steps_per_second_max': max(rates),
+        'repeats': repeats,
+        'block_samples': block_samples,
+        'first_call_s': first_call,
+    }
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog='dualrotor bench', description=__doc__.split('\n')[0])
+    ap.add_argument('--json', action='store_true', help='print one JSON object')
+    ap.add_argument('--scenario', default='S2')
+    ap.add_argument('--dt', type=float, default=5e-6)
+    ap.add_argument('--seconds', type=float, default=1.0, help='simulated seconds per repeat')
+    ap.add_argument('--repeats', type=int, default=5)
+    args = ap.parse_args(argv)
+    result = run(args.scenario, args.dt, sim_seconds=args.seconds, repeats=args.repeats)
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    r = result
+    print(f"scenario {r['scenario']}, dt = {r['dt']:g} s, blocks of {r['block_samples']} samples")
+    print(f"kernel:   {r['steps_per_second'] / 1e6:.2f} M RK4 steps/s (median of {r['repeats']}; "
+          f"{r['steps_per_second_min'] / 1e6:.2f}-{r['steps_per_second_max'] / 1e6:.2f}), "
+          f"real-time factor {r['real_time_factor']:.1f}")
+    print(f"baseline: solve_ivp DOP853 on the NumPy right-hand side, real-time factor "
+          f"{r['baseline_real_time_factor']:.4f}")
+    print(f"speed-up: {r['speedup_vs_baseline']:.0f}x; first call (JIT load/compile) "
+          f"{r['first_call_s']:.2f} s")
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
