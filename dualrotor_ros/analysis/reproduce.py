@@ -441,24 +441,27 @@ def jump_table(rows, excitation):
     amp = 'amplitude_xI_um' if excitation == 'inner' else 'amplitude_xII_um'
     out = {}
     for (beta, direction), rs in split_curves(rows).items():
-        js = jumps(rs, amp)
+        chains = _chains(jumps(rs, amp))
         peak = max(rs, key=lambda r: r[amp] or 0)
         out[(beta, direction)] = {
-            'jumps': '; '.join(f'{a:.0f} -> {b:.0f} ({x:.0f} -> {y:.0f} µm)'
-                               for a, b, x, y in _merge(js)) or 'none',
+            'jumps': '; '.join(' -> '.join(f'{v:.0f}' for v in speeds) + ' ('
+                               + ' -> '.join(f'{a:.0f}' for a in amps) + ' µm)'
+                               for speeds, amps in chains) or 'none',
             'peak': f"{peak[amp]:.1f} µm at {peak['value_display']:.0f}"}
     return out
 
 
-def _merge(js):
-    """Chain consecutive jumps in the same sense (8700 -> 8800 -> 8900) into one."""
-    merged = []
-    for j in js:
-        if merged and merged[-1][1] == j[0] and (merged[-1][3] > merged[-1][2]) == (j[3] > j[2]):
-            merged[-1] = (merged[-1][0], j[1], merged[-1][2], j[3])
+def _chains(js):
+    """Consecutive jumps in the same sense (8700 -> 8800 -> 8900) as one chain of speeds."""
+    chains = []
+    for a, b, x, y in js:
+        last = chains[-1] if chains else None
+        if last and last[0][-1] == a and (last[1][-1] > last[1][-2]) == (y > x):
+            last[0].append(b)
+            last[1].append(y)
         else:
-            merged.append(j)
-    return merged
+            chains.append(([a, b], [x, y]))
+    return chains
 
 
 # -- Campbell / critical speeds ---------------------------------------------------------------
@@ -489,11 +492,15 @@ def campbell(model, out):
 
 # -- report -----------------------------------------------------------------------------------
 def _git_commit():
+    """Short HEAD, flagged when the model or its config differ from it (a shared tree)."""
     try:
-        return subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], cwd=REPO, text=True,
+        head = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], cwd=REPO, text=True,
                               capture_output=True, check=True).stdout.strip()
+        dirty = subprocess.run(['git', 'diff', '--quiet', 'HEAD', '--', 'dualrotor_ros/model',
+                                'config'], cwd=REPO).returncode != 0
     except (OSError, subprocess.CalledProcessError):
         return 'unknown'
+    return head + (' (with uncommitted changes to the model)' if dirty else '')
 
 
 def _img(name, width=480):

@@ -203,8 +203,10 @@ def run_point(task):
         'spread_xI_um': float(np.ptp(pts[:, 0]) * UM),
         'run_s': time.perf_counter() - t_start})
     key = {k: row[k] for k in KEY_COLUMNS}
-    point_rows = [key | {'index': i, 'x_I_um': p[0] * UM, 'y_I_um': p[1] * UM,
-                         'x_II_um': p[4] * UM, 'y_II_um': p[5] * UM} for i, p in enumerate(pts)]
+    # Picometre rounding keeps the file small; the class was decided on the full values.
+    point_rows = [key | {'index': i, 'x_I_um': round(p[0] * UM, 6), 'y_I_um': round(p[1] * UM, 6),
+                         'x_II_um': round(p[4] * UM, 6), 'y_II_um': round(p[5] * UM, 6)}
+                  for i, p in enumerate(pts)]
     return row, point_rows, pts
 
 
