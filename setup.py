@@ -18,7 +18,7 @@ setup(
     zip_safe=True,
     maintainer='dualrotor_ros maintainers',
     maintainer_email='maintainers@users.noreply.example',
-    description='Virtual dual-rotor ball-bearing test rig on ROS 2 with MCAP recording and analysis',
+    description='Virtual dual-rotor ball-bearing rig on ROS 2 with MCAP recording and analysis',
     license='Apache-2.0',
     python_requires='>=3.11',
     tests_require=['pytest'],

@@ -138,4 +138,3 @@ def main(argv=None):
           f'({sim.time / wall:.1f}x real time); messages: '
           + ', '.join(f'{t} {n}' for t, n in rec.counts.items()))
     return status
-

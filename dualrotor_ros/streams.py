@@ -85,7 +85,8 @@ class StreamBuilder:
         }
 
     def preview_dict(self, stamp_ns, values):
-        return {'header': header_dict(stamp_ns, T.PROBE_FRAME), 'name': list(self.layout.field_names),
+        return {'header': header_dict(stamp_ns, T.PROBE_FRAME),
+                'name': list(self.layout.field_names),
                 'position': [float(v) for v in values], 'velocity': [], 'effort': []}
 
 

@@ -46,8 +46,8 @@ def test_full_solve_matches_spec(s0):
     d2 = yI - l2 * txI - q[11]
     d3 = (yI + l3 * txI) - (yII - l5 * txII)
     d4 = yII + l4 * txII - q[13]
-    assert np.array([d1, d2, d3, d4]) / UM == pytest.approx([-3.4427, -4.1690, 2.3195, -2.3195],
-                                                           abs=2e-4)
+    expect = [-3.4427, -4.1690, 2.3195, -2.3195]
+    assert np.array([d1, d2, d3, d4]) / UM == pytest.approx(expect, abs=2e-4)
 
 
 def test_equilibrium_with_cage_phase_and_odd_balls():

@@ -127,12 +127,14 @@ def forces_tuple(z, cs, sn, wI, wII, wdI, wdII, P, Bt):
 
 
 @njit(cache=True, inline='always')
+def _bearing_row(B, b):
+    return (B[b, B_NB], B[b, B_CB], B[b, B_GAMMA], B[b, B_EXP], B[b, B_COS_STEP], B[b, B_SIN_STEP])
+
+
+@njit(cache=True, inline='always')
 def bearing_tuples(B):
     """Per-bearing (n_balls, C_b, gamma_0, n, cos, sin of 2 pi / N_b) tuples from the table."""
-    return ((B[0, B_NB], B[0, B_CB], B[0, B_GAMMA], B[0, B_EXP], B[0, B_COS_STEP], B[0, B_SIN_STEP]),
-            (B[1, B_NB], B[1, B_CB], B[1, B_GAMMA], B[1, B_EXP], B[1, B_COS_STEP], B[1, B_SIN_STEP]),
-            (B[2, B_NB], B[2, B_CB], B[2, B_GAMMA], B[2, B_EXP], B[2, B_COS_STEP], B[2, B_SIN_STEP]),
-            (B[3, B_NB], B[3, B_CB], B[3, B_GAMMA], B[3, B_EXP], B[3, B_COS_STEP], B[3, B_SIN_STEP]))
+    return (_bearing_row(B, 0), _bearing_row(B, 1), _bearing_row(B, 2), _bearing_row(B, 3))
 
 
 @njit(cache=True)

@@ -26,7 +26,8 @@ N_BEARINGS = 4
 BEARING_NAMES = ('bearing_1', 'bearing_2', 'bearing_3', 'bearing_4')
 
 # Angle accumulators, each kept wrapped to its own period so precision does not decay with time:
-# psi_I, psi_II (unbalance angles), the four cage angles (period 2 pi / N_b), Phi_I, Phi_II mod 2 pi.
+# psi_I, psi_II (unbalance angles), the four cage angles (period 2 pi / N_b),
+# Phi_I, Phi_II mod 2 pi.
 A_PSI_I, A_PSI_II, A_CAGE1, A_CAGE2, A_CAGE3, A_CAGE4, A_ROT_I, A_ROT_II = range(8)
 N_ANGLES = 8
 N_TRIG = 6   # angles whose sin/cos enter the right-hand side (psi and cage angles)

@@ -27,7 +27,8 @@ def bearing_tangent_stiffness(params, b, delta, n_cage=64):
         c, s = np.cos(th), np.sin(th)
         d = delta[0] * c + delta[1] * s - gamma
         k = np.where(d > 0, n * cb * np.maximum(d, 0) ** (n - 1), 0.0)
-        K += np.array([[np.sum(k * c * c), np.sum(k * c * s)], [np.sum(k * c * s), np.sum(k * s * s)]])
+        kxy = np.sum(k * c * s)
+        K += np.array([[np.sum(k * c * c), kxy], [kxy, np.sum(k * s * s)]])
     return K / n_cage
 
 
@@ -61,7 +62,8 @@ class Linearisation:
 
     def gyroscopic(self, omega_inner, omega_outer):
         G = np.zeros((L.N_DOF, L.N_DOF))
-        for (ix, iy), jp, w in (((2, 3), self.jp[0], omega_inner), ((6, 7), self.jp[1], omega_outer)):
+        rotors = (((2, 3), self.jp[0], omega_inner), ((6, 7), self.jp[1], omega_outer))
+        for (ix, iy), jp, w in rotors:
             G[ix, iy] = jp * w
             G[iy, ix] = -jp * w
         return G
@@ -81,7 +83,8 @@ class Linearisation:
         n = L.N_DOF
         Minv = np.diag(1.0 / np.diag(self.M))
         A = np.block([[np.zeros((n, n)), np.eye(n)],
-                      [-Minv @ self.K, -Minv @ (self.C + self.gyroscopic(omega_inner, omega_outer))]])
+                      [-Minv @ self.K,
+                       -Minv @ (self.C + self.gyroscopic(omega_inner, omega_outer))]])
         lam = linalg.eigvals(A)
         lam = lam[lam.imag > 0]
         order = np.argsort(lam.imag)

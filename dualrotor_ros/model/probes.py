@@ -38,7 +38,8 @@ def default_probes(params):
     z = rotor_centre_stations(params)
     x, y = 0.0, math.pi / 2
     return (
-        Probe('inner_disk_x', 'inner', x, z['inner']), Probe('inner_disk_y', 'inner', y, z['inner']),
+        Probe('inner_disk_x', 'inner', x, z['inner']),
+        Probe('inner_disk_y', 'inner', y, z['inner']),
         Probe('outer_rotor_x', 'outer', x, z['outer']),
         Probe('outer_rotor_y', 'outer', y, z['outer']),
         Probe('pedestal_1_x', 'pedestal_1', x), Probe('pedestal_1_y', 'pedestal_1', y),

@@ -44,7 +44,8 @@ class ReferenceModel:
                 offsets=2 * np.pi * np.arange(nb) / nb,
                 cI=0.0 if freeze_cage else ring[0] / (ri + ro),
                 cII=0.0 if freeze_cage else ring[1] / (ri + ro),
-                phase=params[f'bearing_{b}.cage_phase'], Cb=params[f'bearing_{b}.contact_stiffness'],
+                phase=params[f'bearing_{b}.cage_phase'],
+                Cb=params[f'bearing_{b}.contact_stiffness'],
                 gamma=params[f'bearing_{b}.clearance'], n=params[f'bearing_{b}.contact_exponent']))
 
     # -- pieces ----------------------------------------------------------------------------
@@ -108,7 +109,8 @@ class ReferenceModel:
         for k, (pid, fb) in enumerate(((1, F[0]), (2, F[1]), (4, F[3]))):
             xy = q[8 + 2 * k: 10 + 2 * k]
             v = qd[8 + 2 * k: 10 + 2 * k]
-            stiff = p[f'pedestal_{pid}.stiffness'] + p[f'pedestal_{pid}.cubic_stiffness'] * (xy @ xy)
+            stiff = (p[f'pedestal_{pid}.stiffness']
+                     + p[f'pedestal_{pid}.cubic_stiffness'] * (xy @ xy))
             Q[8 + 2 * k: 10 + 2 * k] = -fb - stiff * xy - p[f'pedestal_{pid}.damping'] * v
             Q[9 + 2 * k] -= p[f'pedestal_{pid}.mass'] * g
         return Q

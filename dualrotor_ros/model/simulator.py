@@ -216,10 +216,11 @@ class Simulator:
         if not 0 < n <= self.max_block_samples:
             raise ValueError(f'n_samples must be in 1..{self.max_block_samples}, got {n_samples}')
         t0 = self.time
-        done = advance_block(self.z, self.ang, self.drive, self.P, self.B, self.inv_mass, self.periods, self.limits, n, self.steps_per_sample,
-                             self.dt, self.W, self._out_probe, self._out_q, self._out_speed,
-                             self._out_angle, self._out_load, self._kp_times, self._kp_count,
-                             self._work, self._ztmp, self._status)
+        done = advance_block(self.z, self.ang, self.drive, self.P, self.B, self.inv_mass,
+                             self.periods, self.limits, n, self.steps_per_sample, self.dt, self.W,
+                             self._out_probe, self._out_q, self._out_speed, self._out_angle,
+                             self._out_load, self._kp_times, self._kp_count, self._work,
+                             self._ztmp, self._status)
         if self._status[0] != L.STATUS_OK:
             t_bad = t0 + self._status[1] * self.dt
             idx = int(self._status[2])
