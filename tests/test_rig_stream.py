@@ -4,6 +4,8 @@ states consistent with the blocks, diagnostics, rig_info; achieved real-time fac
 import math
 
 import numpy as np
+import psutil
+import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
 
 from test_rig_support import (Probe, RigProcess, assert_contiguous, block_samples,
@@ -14,12 +16,10 @@ DOMAIN = 70
 RECORD_S = 10.0
 
 
-def check_rtf(blocks, target):
+def measured_rtf(blocks):
     """Sim time of the blocks over the wall time they arrived in."""
     (t_first, m_first), (t_last, m_last) = blocks[0], blocks[-1]
-    rtf = (stamp_ns(m_last) - stamp_ns(m_first)) * 1e-9 / (t_last - t_first)
-    assert abs(rtf - target) <= 0.05 * target, f'achieved real-time factor {rtf:.4f}, not {target}'
-    return rtf
+    return (stamp_ns(m_last) - stamp_ns(m_first)) * 1e-9 / (t_last - t_first)
 
 
 def test_stream_contract_and_real_time():
@@ -45,7 +45,8 @@ def test_stream_contract_and_real_time():
         samples = np.concatenate([block_samples(m) for _, m in blocks])
         assert samples.shape == (len(blocks) * 200, len(names))
         assert np.all(np.isfinite(samples)) and 1e-6 < np.ptp(samples[:, 0]) < 1e-3
-        check_rtf(blocks, 1.0)
+        rtf = measured_rtf(blocks)
+        assert abs(rtf - 1.0) <= 0.05, f'achieved real-time factor {rtf:.4f}'
 
         # Keyphasors: one per turn at constant speed, interval 2 pi / omega within 1 us.
         for rotor in T.ROTORS:
@@ -100,14 +101,27 @@ def test_stream_contract_and_real_time():
         achieved = [float(v['real_time_factor_achieved']) for _, v in diags[1:]]
         assert abs(np.median(achieved) - 1.0) < 0.05, achieved
 
-        # Five times real time, set on the running rig: still contiguous, RTF 5.
+        # Five times real time, set on the running rig: still contiguous, RTF 5. That needs
+        # most of a core; if other jobs saturate the machine the rig must say it slips.
         probe.keep_only(T.DISPLACEMENT, T.DIAGNOSTICS)
         result = probe.set_parameters(real_time_factor=5.0)
         assert result[0].successful, result[0].reason
         probe.record(1.0)
-        fast = probe.record(RECORD_S).get(T.DISPLACEMENT)
-        assert_contiguous(fast, period_ns)
-        check_rtf(fast, 5.0)
+        psutil.cpu_percent()
+        fast = probe.record(RECORD_S)
+        machine_busy = psutil.cpu_percent()
+        blocks = fast.get(T.DISPLACEMENT)
+        assert_contiguous(blocks, period_ns)
+        rtf = measured_rtf(blocks)
+        if abs(rtf - 5.0) > 0.25:
+            diags = rig_diagnostics(fast)
+            assert any(s.level == DiagnosticStatus.WARN and 'cannot keep up' in s.message
+                       for s, _ in diags), f'RTF {rtf:.3f} without a warning'
+            if machine_busy > 90.0:
+                pytest.skip(f'machine saturated by other jobs ({machine_busy:.0f} % of all '
+                            f'cores): the rig reached {rtf:.2f}x and reported slipping')
+            raise AssertionError(f'achieved real-time factor {rtf:.3f}, not 5, on a machine '
+                                 f'{machine_busy:.0f} % busy')
     finally:
         probe.close()
         code, log = rig.stop()
