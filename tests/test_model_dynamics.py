@@ -242,3 +242,18 @@ def test_s1_varying_compliance_lines():
               ('yI', 16 / 3, 0.024)]
     for name, f, amp in expect:
         assert line(signals[name], f) == pytest.approx(amp, rel=0.05), (name, f)
+
+
+def test_independent_linear_ramps_and_speed_ratio():
+    p = load_parameters('S2', {'drive.inner_speed': 100.0, 'drive.outer_speed': 100.0})
+    sim = Simulator(p)
+    sim.set_speed_setpoint('inner', 200.0, accel=100.0)    # 1 s ramp
+    sim.set_speed_setpoint('outer', 150.0, accel=500.0)    # 0.1 s ramp, then hold
+    block = sim.advance(4000)                              # 0.4 s
+    t = block.times()
+    assert block.speed[:, 0] == pytest.approx(100.0 + 100.0 * t, rel=1e-10)
+    assert block.speed[:, 1] == pytest.approx(np.minimum(100.0 + 500.0 * t, 150.0), rel=1e-10)
+    sim.set_speed_ratio(1.2)
+    sim.set_speed_setpoint('inner', 300.0)
+    sim.run(3.0)
+    assert sim.speeds == pytest.approx([300.0, 360.0], rel=1e-12)

@@ -142,10 +142,15 @@ class Simulator:
         self.diverged = None
 
     # -- speed drive -----------------------------------------------------------------------
-    def set_speed_setpoint(self, rotor, omega):
-        """Target speed (rad/s) for 'inner' or 'outer', approached at max_acceleration."""
+    def set_speed_setpoint(self, rotor, omega, accel=None):
+        """Target speed (rad/s) for 'inner' or 'outer', approached at max_acceleration.
+
+        ``accel`` (rad/s^2) sets this rotor's ramp rate instead: a linear ramp to ``omega``.
+        """
         r = ROTORS.index(rotor)
         omega = float(omega)
+        if accel is not None and not (math.isfinite(accel) and accel > 0.0):
+            raise ParameterError(f'ramp rate {accel!r} rad/s^2 refused: it must be > 0')
         limit = self.params['drive.max_speed']
         if not math.isfinite(omega) or omega < 0.0 or omega > limit:
             raise ParameterError(f'{rotor} speed setpoint {omega!r} rad/s refused: it must be '
@@ -154,8 +159,11 @@ class Simulator:
             raise ParameterError(f'outer speed setpoint refused: the outer rotor follows the inner '
                                  f'one at drive.speed_ratio = {self.speed_ratio:g}')
         self.drive[r, 1] = omega
+        if accel is not None:
+            self.drive[r, 2] = float(accel)
         if r == 0 and self.speed_ratio > 0:
             self.drive[1, 1] = self.speed_ratio * omega
+            self.drive[1, 2] = self.speed_ratio * self.drive[0, 2]
 
     def set_speed(self, rotor, omega):
         """Jump a rotor's speed (and its target) to omega: for sweeps with speed steps."""
