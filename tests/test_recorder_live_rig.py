@@ -1,0 +1,233 @@
+"""The live rig and the recorder in separate processes (console scripts), 10 s of sim time at
+real-time factor 1, the recorder stopped with SIGTERM; the bag read back by independent readers
+(rosbags on the directory and on the bare .mcap, AnyReader with an empty typestore, the mcap
+reader with CRC checks + mcap_ros2): every displacement block and keyphasor from the first
+recorded one to the last is there exactly once, in order, decodes, and is contiguous in sim time.
+
+The recorder is started first, but it subscribes only once it has seen the rig's publishers (it
+adopts their QoS), so the first blocks the rig publishes may predate the subscriptions: the
+checks run from the first recorded message onward."""
+import math
+import signal
+import time
+from pathlib import Path
+
+import numpy as np
+import rclpy
+import yaml
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rosbags.highlevel import AnyReader
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import Stores, get_typestore
+from rosgraph_msgs.msg import Clock
+
+from test_rig_support import RigProcess
+from dualrotor_ros import topics as T
+
+DOMAIN = 90
+RECORD_S = 10.0
+STARTUP_TIMEOUT_S = 120.0   # the rig's first block may wait for a numba recompilation
+TOPIC = {t: '/' + t for t in T.TYPES if not t.startswith('/')}   # as recorded (no namespace)
+
+
+class ClockWatch:
+    """The rig's /clock seen from this process: how far sim time has got."""
+
+    def __init__(self, domain_id):
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = Node('live_rig_test_clock', context=self.context)
+        self.latest_ns = None
+        self.node.create_subscription(Clock, T.CLOCK, self._on_clock, 10)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def _on_clock(self, msg):
+        self.latest_ns = T.stamp_to_ns(msg.clock.sec, msg.clock.nanosec)
+
+    def wait(self, predicate, timeout, what, *processes):
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            for p in processes:
+                if p.proc.poll() is not None:
+                    raise AssertionError(f'{what}: a node exited early:\n{p.output()}')
+            if time.monotonic() > deadline:
+                raise AssertionError(f'timed out after {timeout:g} s waiting for {what}')
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+def record_live(bag, domain_id, seconds, *rig_params):
+    """Recorder, then rig (`-p` rig_params), for `seconds` of sim time after the recorder
+    subscribed to the blocks; SIGTERM to the recorder, SIGINT to the rig. Returns the logs."""
+    recorder = RigProcess(domain_id, f'output_dir:={bag}', command='recorder')
+    rig = clock = None
+    try:
+        clock = ClockWatch(domain_id)
+        clock.wait(lambda: 'recording to' in recorder.output(), 60.0, 'the recorder', recorder)
+        rig = RigProcess(domain_id, *rig_params)
+        clock.wait(lambda: f'recording {TOPIC[T.DISPLACEMENT]} ' in recorder.output()
+                   and clock.latest_ns is not None, STARTUP_TIMEOUT_S,
+                   'the recorder to subscribe to the rig', recorder, rig)
+        # One block of margin: the subscription was created before this clock reading.
+        end_ns = clock.latest_ns + int((seconds + 0.1) * 1e9)
+        clock.wait(lambda: clock.latest_ns >= end_ns, 3 * seconds + 30.0,
+                   f'{seconds:g} s of sim time', recorder, rig)
+        recorder.proc.send_signal(signal.SIGTERM)
+        recorder.proc.wait(timeout=30)
+    finally:
+        if clock is not None:
+            clock.close()
+        rig_code, rig_log = rig.stop() if rig is not None else (None, '')
+        recorder_code, recorder_log = recorder.stop()
+    assert recorder_code == 0, recorder_log
+    assert 'bag finished' in recorder_log and 'Traceback' not in recorder_log, recorder_log
+    assert rig_code == 0 and 'Traceback' not in rig_log, rig_log
+    return recorder_log, rig_log
+
+
+# -- readers ---------------------------------------------------------------------------------
+def as_bytes(data):
+    return data.tobytes() if hasattr(data, 'tobytes') else bytes(data)
+
+
+def stamp(msg):
+    return T.stamp_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
+
+
+def content(topic, msg):
+    """The content of a decoded message as plain values (any decoder's objects)."""
+    if topic == TOPIC[T.DISPLACEMENT]:
+        return {'stamp': stamp(msg), 'frame_id': msg.header.frame_id, 'height': msg.height,
+                'width': msg.width, 'is_bigendian': msg.is_bigendian,
+                'point_step': msg.point_step, 'row_step': msg.row_step,
+                'is_dense': msg.is_dense, 'data': as_bytes(msg.data),
+                'fields': [(f.name, f.offset, f.datatype, f.count) for f in msg.fields]}
+    if topic in (TOPIC[T.DISPLACEMENT_PREVIEW], TOPIC[T.JOINT_STATES]):
+        # float64 arrays as bytes: compared bit for bit
+        return {'stamp': stamp(msg), 'frame_id': msg.header.frame_id, 'name': list(msg.name),
+                **{k: np.asarray(getattr(msg, k), dtype='<f8').tobytes()
+                   for k in ('position', 'velocity', 'effort')}}
+    if topic in (TOPIC[T.KEYPHASOR['inner']], TOPIC[T.KEYPHASOR['outer']]):
+        return {'stamp': stamp(msg), 'frame_id': msg.header.frame_id, 'source': msg.source,
+                'time_ref': T.stamp_to_ns(msg.time_ref.sec, msg.time_ref.nanosec)}
+    if topic == TOPIC[T.RIG_INFO]:
+        return {'data': msg.data}
+    return None   # diagnostics: wall-clock content, not compared
+
+
+def read_mcap(path):
+    """mcap reader, CRCs checked, mcap_ros2 decoding: ({topic: [(log ns, raw, content)]},
+    {topic: (schema name, schema text)}, {topic: count from the Statistics record})."""
+    messages, schemas = {}, {}
+    with open(path, 'rb') as f:
+        reader = make_reader(f, validate_crcs=True, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        for schema, channel, message, msg in reader.iter_decoded_messages(log_time_order=True):
+            messages.setdefault(channel.topic, []).append(
+                (message.log_time, message.data, content(channel.topic, msg)))
+            schemas[channel.topic] = (schema.name, schema.data.decode())
+    counts = {summary.channels[c].topic: n
+              for c, n in summary.statistics.channel_message_counts.items() if n}
+    return messages, schemas, counts
+
+
+def read_rosbags_raw(path):
+    """rosbags.rosbag2.Reader (directory or bare .mcap): {topic: [(log ns, raw)]}, types."""
+    messages = {}
+    with Reader(Path(path)) as reader:
+        types = {c.topic: c.msgtype for c in reader.connections}
+        for connection, log_ns, raw in reader.messages():
+            messages.setdefault(connection.topic, []).append((log_ns, bytes(raw)))
+    return messages, types
+
+
+def read_anyreader(path):
+    """AnyReader with an empty typestore (types built from the bag's schemas):
+    {topic: [(log ns, raw, content)]}."""
+    messages = {}
+    with AnyReader([Path(path)], default_typestore=get_typestore(Stores.EMPTY)) as reader:
+        for connection, log_ns, raw in reader.messages(connections=reader.connections):
+            msg = reader.deserialize(raw, connection.msgtype)
+            messages.setdefault(connection.topic, []).append(
+                (log_ns, bytes(raw), content(connection.topic, msg)))
+    return messages
+
+
+def read_everywhere(bag):
+    """Read the bag with every independent reader; check they agree message for message.
+    Returns (mcap file, {topic: [content]}, {topic: (schema name, text)})."""
+    (mcap_file,) = sorted(Path(bag).glob('*.mcap'))
+    by_mcap, schemas, statistics = read_mcap(mcap_file)
+    raw = {topic: [(t, r) for t, r, _ in items] for topic, items in by_mcap.items()}
+    assert statistics == {topic: len(items) for topic, items in raw.items()}
+    for path in (bag, mcap_file):
+        by_rosbags, types = read_rosbags_raw(path)
+        assert by_rosbags == raw, f'rosbags reads {path} differently'
+        assert types == {topic: name for topic, (name, _) in schemas.items()}
+    by_anyreader = read_anyreader(bag)
+    assert {t: [(lt, r) for lt, r, _ in items] for t, items in by_anyreader.items()} == raw
+    decoded = {topic: [c for _, _, c in items] for topic, items in by_mcap.items()}
+    assert {t: [c for _, _, c in items] for t, items in by_anyreader.items()} == decoded
+    return mcap_file, decoded, schemas
+
+
+# -- the test --------------------------------------------------------------------------------
+def test_live_rig_recording_is_complete_for_independent_readers(tmp_path):
+    bag = tmp_path / 'bag'
+    record_live(bag, DOMAIN, RECORD_S)
+    _, got, schemas = read_everywhere(bag)
+
+    # rig_info is transient local: recorded although published before the subscription.
+    (info_msg,) = got[TOPIC[T.RIG_INFO]]
+    info = yaml.safe_load(info_msg['data'])
+    probes = [p['name'] for p in info['probes']]
+    period_ns = round(1e9 / info['sample_rate'])
+    assert info['scenario'] == 'S2' and info['sample_rate'] == 10000.0
+
+    for topic in TOPIC.values():
+        if topic in got:
+            assert schemas[topic][0] == T.TYPES[topic.lstrip('/')]
+
+    # Displacement: one block after the other, each sample once, RECORD_S s at least.
+    blocks = got[TOPIC[T.DISPLACEMENT]]
+    stamps = np.array([b['stamp'] for b in blocks], dtype=np.int64)
+    widths = np.array([b['width'] for b in blocks], dtype=np.int64)
+    steps = np.diff(stamps) - widths[:-1] * period_ns
+    assert not steps.any(), f'{np.count_nonzero(steps)} gaps/repeats, first at block ' \
+                            f'{np.flatnonzero(steps)[0]}'
+    assert (stamps[-1] + widths[-1] * period_ns - stamps[0]) * 1e-9 >= RECORD_S
+    fields = [(name, 8 * i, 8, 1) for i, name in enumerate(probes)]
+    for b in blocks:
+        assert b['fields'] == fields and b['frame_id'] == T.PROBE_FRAME
+        assert b['height'] == 1 and not b['is_bigendian'] and b['is_dense']
+        assert b['point_step'] == 8 * len(probes) == b['row_step'] // b['width']
+    samples = np.concatenate([np.frombuffer(b['data'], '<f8').reshape(b['width'], -1)
+                              for b in blocks])
+    assert samples.shape == (widths.sum(), len(probes))
+    assert np.all(np.isfinite(samples)) and np.all(np.ptp(samples, axis=0) > 0)
+
+    # Keyphasors: one per turn, 2 pi / omega apart (1 us), none missing across the blocks.
+    first_ns, end_ns = stamps[0], stamps[-1] + widths[-1] * period_ns
+    for rotor in T.ROTORS:
+        pulses = got[TOPIC[T.KEYPHASOR[rotor]]]
+        kp = np.array([p['stamp'] for p in pulses], dtype=np.int64)
+        turn_s = 2 * math.pi / info['parameters'][f'drive.{rotor}_speed']
+        error = np.abs(np.diff(kp) * 1e-9 - turn_s)
+        assert error.max() < 1e-6, f'{rotor}: keyphasor interval off by {error.max():.3g} s'
+        # Each subscription matched on its own: allow 0.1 s at either end of the blocks.
+        assert kp[0] - first_ns < (turn_s + 0.1) * 1e9 and end_ns - kp[-1] < (turn_s + 0.1) * 1e9
+        assert all(p['frame_id'] == T.KEYPHASOR_FRAME[rotor] and p['time_ref'] == p['stamp']
+                   and p['source'] == T.KEYPHASOR_SOURCE[rotor] for p in pulses)
+
+    # Preview and joint states: every preview_stride-th sample, none missing.
+    stride_ns = info['preview_stride'] * period_ns
+    for topic in (TOPIC[T.DISPLACEMENT_PREVIEW], TOPIC[T.JOINT_STATES]):
+        assert set(np.diff([m['stamp'] for m in got[topic]])) == {stride_ns}, topic

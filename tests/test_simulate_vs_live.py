@@ -1,0 +1,99 @@
+"""`dualrotor simulate` writes what the recorder records from the live rig: same topics, types
+and schemas, and for every message both cover the same decoded content (displacement samples
+bit for bit, field layout, frame ids, preview, joint states, keyphasor stamps, rig_info); log
+times aside. The live rig starts at sim time 0 from the same static equilibrium as the offline
+run, so the blocks match from the first one the recorder caught. Also: bad input to
+`dualrotor simulate` is a one-line error and a non-zero exit, no traceback."""
+import subprocess
+import sys
+
+import pytest
+import yaml
+
+from bagtools import REPO
+from test_recorder_live_rig import TOPIC, read_mcap, record_live
+from dualrotor_ros import topics as T
+
+DOMAIN = 91
+SCENARIO = 'paper_fit'           # chaotic: any difference in the model grows, none may appear
+OVERRIDE = ('bearing_3.clearance', '3.0e-6')
+LIVE_S = 3.0
+MIN_COMMON_BLOCKS = 100
+
+
+def simulate(*args):
+    return subprocess.Popen([sys.executable, '-m', 'dualrotor_ros.cli', 'simulate', *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
+
+
+def by_stamp(messages):
+    return {m['stamp']: m for m in messages}
+
+
+def window(messages, start_ns, end_ns):
+    return [m for m in messages if start_ns <= m['stamp'] < end_ns]
+
+
+def test_offline_simulation_equals_live_recording(tmp_path):
+    offline = simulate('--scenario', SCENARIO, '--set', '='.join(OVERRIDE), '--duration',
+                       str(LIVE_S + 1.0), '--out', str(tmp_path / 'offline'), '--quiet')
+    record_live(tmp_path / 'live', DOMAIN, LIVE_S, f'scenario:={SCENARIO}', ':='.join(OVERRIDE))
+    out, err = offline.communicate(timeout=120)
+    assert offline.returncode == 0, err
+    sim, sim_schemas, _ = read_mcap(next((tmp_path / 'offline').glob('*.mcap')))
+    live, live_schemas, _ = read_mcap(next((tmp_path / 'live').glob('*.mcap')))
+    sim = {topic: [c for _, _, c in items] for topic, items in sim.items()}
+    live = {topic: [c for _, _, c in items] for topic, items in live.items()}
+
+    # The same topics with the same schemas (the live bag also has both nodes' diagnostics).
+    assert set(sim) == set(live) - {TOPIC[T.DIAGNOSTICS]}
+    assert {t: live_schemas[t] for t in sim} == sim_schemas
+    assert sim[TOPIC[T.RIG_INFO]] == live[TOPIC[T.RIG_INFO]]
+    info = yaml.safe_load(live[TOPIC[T.RIG_INFO]][0]['data'])
+    assert info['scenario'] == SCENARIO
+    assert info['parameters'][OVERRIDE[0]] == float(OVERRIDE[1])
+    period_ns = round(1e9 / info['sample_rate'])
+
+    # Displacement: every live block within the offline run has an identical offline twin.
+    sim_blocks = by_stamp(sim[TOPIC[T.DISPLACEMENT]])
+    live_blocks = live[TOPIC[T.DISPLACEMENT]]
+    common = [b for b in live_blocks if b['stamp'] <= max(sim_blocks)]
+    assert len(common) >= MIN_COMMON_BLOCKS
+    for block in common:
+        assert block == sim_blocks.get(block['stamp']), f'block at {block["stamp"]} ns differs'
+
+    # Decimated streams and keyphasors: equal over the sim time both runs cover.
+    start = common[0]['stamp']
+    end = common[-1]['stamp'] + common[-1]['width'] * period_ns
+    for topic in (TOPIC[T.DISPLACEMENT_PREVIEW], TOPIC[T.JOINT_STATES],
+                  TOPIC[T.KEYPHASOR['inner']], TOPIC[T.KEYPHASOR['outer']]):
+        live_part = window(live[topic], start, end)
+        # Each subscription matched and ended on its own: allow a little less at either end.
+        first, last = live_part[0]['stamp'], live_part[-1]['stamp']
+        assert first - start < 0.1e9 and end - last < 0.1e9, topic
+        assert live_part == window(sim[topic], first, last + 1), f'{topic} differs'
+
+
+@pytest.mark.parametrize('args, message', [
+    (['--scenario', 'S9'], "unknown scenario 'S9'"),
+    (['--set', 'bearing_9.clearance=1e-6'], "unknown parameter 'bearing_9.clearance'"),
+    (['--set', 'bearing_3.clearance=wide'], "'wide' is not a number"),
+    (['--set', 'bearing_3.clearance=-1e-6'], 'outside the allowed range'),
+    (['--set', 'bearing_3.clearance'], 'expects key=value'),
+    (['--duration', '-1'], '--duration must be a positive number'),
+    ('existing', 'output directory exists and is not empty'),
+])
+def test_simulate_bad_input_is_one_clear_line(tmp_path, args, message):
+    out = tmp_path / 'bag'
+    if args == 'existing':
+        out.mkdir()
+        (out / 'keep.txt').write_text('mine')
+        args = []
+    result = simulate('--duration', '0.1', '--out', str(out), '--quiet', *args)   # last wins
+    _, err = result.communicate(timeout=60)
+    assert result.returncode != 0
+    assert err.startswith('dualrotor simulate: ') and message in err, err
+    assert err.count('\n') == 1 and 'Traceback' not in err, err
+    if out.exists():
+        assert [p.name for p in out.iterdir()] == ['keep.txt']
+        assert (out / 'keep.txt').read_text() == 'mine'
