@@ -6,7 +6,8 @@
 #
 #   bash scripts/run.sh                 # until Ctrl-C
 #   bash scripts/run.sh --duration 30   # scripted: 30 s, then stop
-#   ramp --to-rpm 12000 --rate-rpm-per-s 100   # in another terminal (after `source scripts/env.sh`)
+#   RECORDINGS_DIR=/data bash scripts/run.sh   # bags elsewhere than recordings/
+#   source scripts/env.sh; .venv/bin/ramp --to-rpm 12000 --rate-rpm-per-s 100   # 2nd terminal
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/env.sh"
 
@@ -21,8 +22,9 @@ done
 
 bash "$REPO_ROOT/scripts/setup.sh"
 cd "$REPO_ROOT"
-mkdir -p recordings
-out="recordings/dualrotor_$(date +%Y_%m_%d-%H_%M_%S)"
+recordings="${RECORDINGS_DIR:-recordings}"
+mkdir -p "$recordings"
+out="$recordings/dualrotor_$(date +%Y_%m_%d-%H_%M_%S)"
 rig_pid=""
 recorder_pid=""
 

@@ -101,6 +101,16 @@ def test_stream_contract_and_real_time():
         achieved = [float(v['real_time_factor_achieved']) for _, v in diags[1:]]
         assert abs(np.median(achieved) - 1.0) < 0.05, achieved
 
+        # Far more than the machine can do: the rig says so and slips, no sample is lost.
+        assert probe.set_parameters(real_time_factor=100.0)[0].successful
+        got = probe.record(3.0)
+        assert_contiguous(got.get(T.DISPLACEMENT), period_ns)
+        status, values = rig_diagnostics(got)[-1]
+        assert status.level == DiagnosticStatus.WARN and 'cannot keep up' in status.message
+        assert int(values['slips']) > 0 and float(values['slipped_s']) > 0
+        assert float(values['real_time_factor_achieved']) < 50
+        assert 'cannot keep up with real-time factor 100' in rig.output()
+
         # Five times real time, set on the running rig: still contiguous, RTF 5. That needs
         # most of a core; if other jobs saturate the machine the rig must say it slips.
         probe.keep_only(T.DISPLACEMENT, T.DIAGNOSTICS)

@@ -1,7 +1,7 @@
 """ramp: speed ramps for the rig over its setpoint topics (r/min for people, rad/s on the wire).
 
     ramp --rotor inner --from-rpm 0 --to-rpm 12000 --rate-rpm-per-s 100     # run-up
-    ramp --rotor inner --to-rpm 0 --rate-rpm-per-s 200                      # coast-down
+    ramp --rotor inner --coast-down --rate-rpm-per-s 200                    # to rest
     ramp --profile dwell.yaml                                                # a profile
 
 Without --from-rpm a ramp starts from the rotor's current speed (from joint_states). A profile
@@ -161,7 +161,8 @@ def build_parser():
     p = argparse.ArgumentParser(prog='ramp', description=__doc__.split('\n\n')[0])
     p.add_argument('--rotor', choices=T.ROTORS, default='inner')
     p.add_argument('--from-rpm', type=float, help='start speed (default: the current speed)')
-    p.add_argument('--to-rpm', type=float, help='final speed, r/min (0 for a coast-down)')
+    p.add_argument('--to-rpm', type=float, help='final speed, r/min')
+    p.add_argument('--coast-down', action='store_true', help='ramp down to rest (--to-rpm 0)')
     p.add_argument('--rate-rpm-per-s', type=float, default=100.0, help='ramp rate, r/min/s')
     p.add_argument('--profile', help='YAML list of ramp and dwell steps (instead of --to-rpm)')
     p.add_argument('--publish-rate', type=float, default=50.0, help='setpoints per second')
@@ -175,8 +176,12 @@ def steps_from_args(a):
     if a.profile:
         with open(a.profile) as f:
             return parse_profile(yaml.safe_load(f))
+    if a.coast_down:
+        if a.to_rpm not in (None, 0.0):
+            raise ProfileError('--coast-down goes to 0 r/min: leave out --to-rpm')
+        a.to_rpm = 0.0
     if a.to_rpm is None:
-        raise ProfileError('give --to-rpm (or --profile)')
+        raise ProfileError('give --to-rpm, --coast-down or --profile')
     step = {'rotor': a.rotor, 'to_rpm': a.to_rpm, 'rate_rpm_per_s': a.rate_rpm_per_s}
     if a.from_rpm is not None:
         step['from_rpm'] = a.from_rpm

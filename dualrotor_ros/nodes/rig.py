@@ -6,7 +6,8 @@ Publishes (relative names, SI units, REP 103):
   displacement          sensor_msgs/PointCloud2, one message per block (default 50 blocks/s):
                         height 1, width = samples, one little-endian FLOAT64 field per probe (m);
                         header.stamp = sim time of the block's first sample; the sample rate is
-                        the parameter `simulation.sample_rate` (default 10 kHz) and is in rig_info.
+                        the parameter `simulation.sample_rate` (default 10 kHz, 20 kHz and more
+                        work; 1/simulation.dt must be a whole multiple) and is in rig_info.
                         Blocks are contiguous: no sample missing or repeated, ever.
   displacement/preview  sensor_msgs/JointState at `preview_rate` (default 200 Hz), position in m
   inner/keyphasor, outer/keyphasor
@@ -178,7 +179,7 @@ class Rig(Node):
 
         # Stepping has a group of its own, so services, setpoints and parameter changes
         # (other threads of the MultiThreadedExecutor) never delay it beyond one block.
-        self.step_group = MutuallyExclusiveCallbackGroup()
+        stepping = MutuallyExclusiveCallbackGroup()
         control = MutuallyExclusiveCallbackGroup()
         for rotor in T.ROTORS:
             self.create_subscription(Float64, T.SPEED_SETPOINT[rotor],
@@ -186,11 +187,10 @@ class Rig(Node):
                                      10, callback_group=control)
         self.create_service(Trigger, '~/reset', self.on_reset, callback_group=control)
         self.create_service(SetBool, '~/pause', self.on_pause, callback_group=control)
-        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(1.0, self.publish_diagnostics, callback_group=control,
-                          clock=self.steady)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)   # wall time, whatever use_sim_time
+        self.create_timer(1.0, self.publish_diagnostics, callback_group=control, clock=steady)
         self.step_timer = self.create_timer(self.tick_period(), self.step,
-                                            callback_group=self.step_group, clock=self.steady)
+                                            callback_group=stepping, clock=steady)
         self.anchor_wall = None    # the schedule starts at the first tick
         self.reset_counters()
         self.add_on_set_parameters_callback(self.on_set_parameters)
@@ -427,7 +427,9 @@ def main(args=None):
         node = Rig()
     except (ParameterError, S.StreamConfigError, InvalidParameterTypeException,
             InvalidParameterValueException) as exc:
-        print(f'rig: error: {exc}', file=sys.stderr)
+        hint = ('; ROS parameters are typed: write floats with a decimal point (5.0, not 5)'
+                if isinstance(exc, InvalidParameterTypeException) else '')
+        print(f'rig: error: {exc}{hint}', file=sys.stderr)
         rclpy.try_shutdown()
         return 1
     executor = MultiThreadedExecutor(num_threads=4)
