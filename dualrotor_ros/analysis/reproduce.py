@@ -312,19 +312,22 @@ def bifurcation_figures(model, out, rows_by_b, points_by_b, settings, jobs):
         files.append(path.name)
         grid_um = [r['value_display'] for r in rows]
         chosen[b] = [_nearest(grid_um, c) for c in SECTION_CLEARANCES_UM[b]]
+        # The base orbit is P4 (default) or P2 (paper_fit): every k-th return shows one branch
+        # of it, where a torus or a strange attractor around it is visible, not k far clusters.
+        k = int(rows[0]['period'] or 1)
         fig = _figure((8.0, 7.5))
         axes = fig.subplots(2, 2).ravel()
         for ax, c, tag in zip(axes, chosen[b], 'abcd'):
             r = next(r for r in rows if r['value_display'] == c)
-            pts = [p for p in points_by_b[b] if row_key(p) == row_key(r)]
+            pts = [p for p in points_by_b[b] if row_key(p) == row_key(r)][::k]
             ax.plot([p['x_I_um'] for p in pts], [p['y_I_um'] for p in pts], 'o', ms=2.5)
             lam = '' if r['lambda_per_s'] is None else f', λ = {r["lambda_per_s"]:.2g} 1/s'
             ax.set_title(f'({tag}) γ0 = {c:g} µm: {r["class"]}{lam}', fontsize=9)
             ax.set_xlabel('x_I (µm)')
             ax.set_ylabel('y_I (µm)')
             ax.grid(True, lw=0.3)
-        fig.suptitle(f'{maps[b][3:]} ({model}): Poincaré maps every T_eq, bearing {b}',
-                     fontsize=10)
+        fig.suptitle(f'{maps[b][3:]} ({model}): Poincaré maps every {k} T_eq (one branch of '
+                     f'the P{k} base orbit), bearing {b}; classes from all returns', fontsize=10)
         files.append(_save(fig, out / f'{maps[b]}_{model}_poincare_b{b}.png'))
     tasks = [(s2_scenario(model), f'bearing_{b}.clearance', c / UM, settings['dt'],
               settings['transient_teq']) for b in ORBIT_BEARINGS for c in chosen[b]]
