@@ -1,6 +1,7 @@
 """Driving the live rig from another process: the drive follows a setpoint at the configured
 acceleration, bad setpoints and parameter sets are refused with the limit and the rig carries on,
-a clearance change on the running rig changes the response, pause pauses, reset resets."""
+a clearance change on the running rig changes the response, the outer rotor follows the inner
+one with a speed ratio, pause pauses, reset resets."""
 import math
 import time
 
@@ -71,8 +72,16 @@ def test_drive_bad_input_parameters_pause_reset():
         assert after > 1.3 * before, (before, after)
         assert probe.rig_info()['parameters']['bearing_3.clearance'] == 50e-6
 
+        # With a speed ratio the outer rotor follows the inner one; its own setpoint is refused.
+        assert probe.set_parameters(drive__speed_ratio=1.2)[0].successful
+        probe.send_setpoint('outer', 1000.0)
+        probe.wait_for(lambda: speeds_from(probe.received)[1][-1, 1] == 1.2 * target, 3.0,
+                       'the outer rotor at 1.2 x the inner setpoint')
+        assert 'outer rotor follows the inner one at drive.speed_ratio = 1.2' in rig.output()
+        assert probe.set_parameters(drive__speed_ratio=0.0)[0].successful
+
         # Pause stops the stream and the clock; resume continues from the same sample.
-        probe.clear()
+        probe.record(0.5)
         assert probe.call(SetBool, 'pause', SetBool.Request(data=True)).success
         time.sleep(0.3)   # what was published before the pause may still be on its way
         n_blocks, n_clock = probe.received.count(T.DISPLACEMENT), probe.received.count(T.CLOCK)
