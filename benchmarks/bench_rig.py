@@ -6,7 +6,8 @@
    the window, % of one core) and achieved real-time factor, with a displacement subscriber.
    Target: holds real time at <= 30 % of one core.
 2. As fast as possible (real_time_factor 0), with the same subscriber, so serialisation and
-   publishing are included. Target: >= 5x real time.
+   publishing are included. Target: >= 5x real time. Also shown: RTF per core (achieved RTF
+   over the rig's CPU share), what a core of its own would give on a shared machine.
 3. Latency at real time from a setpoint message to the first joint_states message of the block
    that shows the new drive command (its speed leaves the old value). Target: < 50 ms.
 Figures are medians over the repeated windows (the machine is shared); min and max are shown.
@@ -160,6 +161,10 @@ def main():
     print(summary('real time: achieved RTF', [r for _, r in rt], 'x', '.4f'))
     print(summary('as fast as possible: achieved RTF', [r for _, r in fast], 'x', '.2f'))
     print(summary('as fast as possible: rig CPU', [c for c, _ in fast], '%'))
+    # Other jobs on a shared machine take CPU from the rig: sim seconds per CPU second of the
+    # rig is what one whole core would give.
+    print(summary('as fast as possible: RTF per core', [r / (c / 100) for c, r in fast], 'x',
+                  '.2f'))
     print(summary('setpoint -> first block latency', [x * 1e3 for x in latency], 'ms'))
     checks = [('CPU at real time <= 30 %', np.median(cpu_rt) <= 30.0),
               ('real time held (RTF within 5 %)', abs(np.median([r for _, r in rt]) - 1) < 0.05),
