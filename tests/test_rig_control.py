@@ -6,6 +6,7 @@ import math
 import time
 
 import numpy as np
+from rcl_interfaces.srv import DescribeParameters
 from std_srvs.srv import SetBool, Trigger
 
 from test_rig_support import (Probe, RigProcess, assert_contiguous, block_samples,
@@ -55,6 +56,16 @@ def test_drive_bad_input_parameters_pause_reset():
                     if '[WARN]' in line and 'drive.max_speed' in line and '2000' in line]
         assert len(warnings) == 4, rig.output()
         assert all(f'keeping {target:.6g} rad/s' in line for line in warnings)
+
+        # Model parameters are declared with unit, range and whether they change at run time.
+        request = DescribeParameters.Request(
+            names=['bearing_3.clearance', 'simulation.dt', 'bearing_1.n_balls'])
+        clearance, dt, balls = probe.call(DescribeParameters, 'describe_parameters',
+                                          request).descriptors
+        assert '[m]' in clearance.description and not clearance.read_only
+        assert clearance.floating_point_range[0].to_value == 100e-6
+        assert dt.read_only and '[s]' in dt.description
+        assert balls.integer_range[0].from_value == 3 and balls.read_only
 
         # Parameter sets out of range, refused by the model, or read-only: refused with a reason.
         for name, value, why in (('bearing_3.clearance', 1.0, 'range'),

@@ -3,6 +3,7 @@ ERROR on diagnostics, no garbage published, nothing more until ~/reset brings it
 import time
 
 import numpy as np
+import yaml
 from diagnostic_msgs.msg import DiagnosticStatus
 from std_srvs.srv import Trigger
 
@@ -15,12 +16,18 @@ STIFF = {f'bearing_{b}__contact_stiffness': 1e13 for b in (1, 2, 3, 4)}
 NORMAL = {k: 1.06e10 for k in STIFF}
 
 
-def test_divergence_reported_and_reset():
+def test_divergence_reported_and_reset(tmp_path):
     # RK4 at 50 us is stable with the default contacts and blows up with 1e13 N/m^1.5 ones.
-    rig = RigProcess(DOMAIN, 'simulation.dt:=5e-05')
+    # The step comes from a params file (nested keys are the dotted model names).
+    params = tmp_path / 'rig.yaml'
+    params.write_text(yaml.safe_dump({'/**': {'ros__parameters': {
+        'simulation': {'dt': 5e-05}, 'bearing_3': {'clearance': 2e-06}}}}))
+    rig = RigProcess(DOMAIN, params_file=str(params))
     probe = Probe(DOMAIN)
     try:
         probe.wait_started(rig)
+        model = probe.rig_info()['parameters']
+        assert model['simulation.dt'] == 5e-05 and model['bearing_3.clearance'] == 2e-06
         probe.record(1.0)
         assert all(r.successful for r in probe.set_parameters(**STIFF))
         probe.wait_for(lambda: any(s.level == DiagnosticStatus.ERROR
