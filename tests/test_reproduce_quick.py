@@ -62,5 +62,7 @@ def test_known_answers_in_the_report(quick):
     agree = sum(int(g[2]) for g in groups[4:])
     total = sum(int(g[3]) for g in groups[4:])
     assert agree >= 0.8 * total
-    hyst = re.search(r'\| default \| inner \| 0.02 \| up \| (\d+) -> (\d+)', report)
-    assert hyst and 8000 <= float(hyst.group(1)) <= 8800 <= float(hyst.group(2)) <= 9000
+    # 200 r/min steps: the up-sweep leaves the upper branch between 8000 and 9000 r/min.
+    chain = re.search(r'\| default \| inner \| 0.02 \| up \| ([\d >-]+) \(', report)
+    speeds = [float(v) for v in chain.group(1).split('->')]
+    assert 8000 <= speeds[0] < 8800 <= speeds[-1] <= 9000
