@@ -23,15 +23,16 @@ def measure_kernel(params, block_samples, sim_seconds, repeats, warmup_seconds=0
     first_call = time.perf_counter() - t0
     # Time the steady orbit, not the start from rest: loaded balls cost more than idle ones.
     sim.run(warmup_seconds, block_samples)
-    rates = []
+    rates, cpu_rates = [], []
     n_blocks = max(1, int(round(sim_seconds / (block_samples * sim.sample_period))))
+    steps = n_blocks * block_samples * sim.steps_per_sample
     for _ in range(repeats):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         for _ in range(n_blocks):
             sim.advance(block_samples)
-        wall = time.perf_counter() - t
-        rates.append(n_blocks * block_samples * sim.steps_per_sample / wall)
-    return first_call, rates, sim.dt
+        rates.append(steps / (time.perf_counter() - t))
+        cpu_rates.append(steps / (time.process_time() - c))
+    return first_call, rates, cpu_rates, sim.dt
 
 
 def measure_baseline(params, sim_seconds):
@@ -43,10 +44,11 @@ def measure_baseline(params, sim_seconds):
     return sim_seconds / (time.perf_counter() - t)
 
 
-def run(scenario='S2', dt=5e-6, block_samples=200, sim_seconds=1.0, repeats=5,
+def run(scenario='S2', dt=5e-6, block_samples=200, sim_seconds=0.5, repeats=9,
         baseline_seconds=0.005):
     params = load_parameters(scenario, {'simulation.dt': dt})
-    first_call, rates, dt = measure_kernel(params, block_samples, sim_seconds, repeats)
+    first_call, rates, cpu_rates, dt = measure_kernel(params, block_samples, sim_seconds,
+                                                      repeats)
     steps = statistics.median(rates)
     rtf = steps * dt
     base_rtf = measure_baseline(params, baseline_seconds)
@@ -59,6 +61,8 @@ def run(scenario='S2', dt=5e-6, block_samples=200, sim_seconds=1.0, repeats=5,
         'speedup_vs_baseline': rtf / base_rtf,
         'steps_per_second_min': min(rates),
         'steps_per_second_max': max(rates),
+        # Per second of this process's CPU time: less sensitive to other jobs on the machine.
+        'steps_per_cpu_second': statistics.median(cpu_rates),
         'repeats': repeats,
         'block_samples': block_samples,
         'first_call_s': first_call,
@@ -70,8 +74,8 @@ def main(argv=None):
     ap.add_argument('--json', action='store_true', help='print one JSON object')
     ap.add_argument('--scenario', default='S2')
     ap.add_argument('--dt', type=float, default=5e-6)
-    ap.add_argument('--seconds', type=float, default=1.0, help='simulated seconds per repeat')
-    ap.add_argument('--repeats', type=int, default=5)
+    ap.add_argument('--seconds', type=float, default=0.5, help='simulated seconds per repeat')
+    ap.add_argument('--repeats', type=int, default=9)
     args = ap.parse_args(argv)
     result = run(args.scenario, args.dt, sim_seconds=args.seconds, repeats=args.repeats)
     if args.json:
@@ -81,7 +85,8 @@ def main(argv=None):
     print(f"scenario {r['scenario']}, dt = {r['dt']:g} s, blocks of {r['block_samples']} samples")
     print(f"kernel:   {r['steps_per_second'] / 1e6:.2f} M RK4 steps/s (median of {r['repeats']}; "
           f"{r['steps_per_second_min'] / 1e6:.2f}-{r['steps_per_second_max'] / 1e6:.2f}), "
-          f"real-time factor {r['real_time_factor']:.1f}")
+          f"real-time factor {r['real_time_factor']:.1f}; "
+          f"{r['steps_per_cpu_second'] / 1e6:.2f} M steps per CPU second")
     print(f"baseline: solve_ivp DOP853 on the NumPy right-hand side, real-time factor "
           f"{r['baseline_real_time_factor']:.4f}")
     print(f"speed-up: {r['speedup_vs_baseline']:.0f}x; first call (JIT load/compile) "
