@@ -443,15 +443,44 @@ def claim_d(rows):
 def jump_table(rows, excitation):
     amp = 'amplitude_xI_um' if excitation == 'inner' else 'amplitude_xII_um'
     out = {}
-    for (beta, direction), rs in split_curves(rows).items():
-        chains = _chains(jumps(rs, amp))
+    curves = split_curves(rows)
+    for (beta, direction), rs in curves.items():
+        other = curves.get((beta, 'up' if direction == 'down' else 'down'), [])
+        js = jumps(rs, amp)
+        kept = _hysteretic(js, rs, other, amp)
         peak = max(rs, key=lambda r: r[amp] or 0)
         out[(beta, direction)] = {
             'jumps': '; '.join(' -> '.join(f'{v:.0f}' for v in speeds) + ' ('
                                + ' -> '.join(f'{a:.0f}' for a in amps) + ' µm)'
-                               for speeds, amps in chains) or 'none',
+                               + ('' if hyst else ' [same both ways: no hysteresis]')
+                               for (speeds, amps), hyst in _chains_marked(js, kept)) or 'none',
             'peak': f"{peak[amp]:.1f} µm at {peak['value_display']:.0f}"}
     return out
+
+
+def _hysteretic(js, rows, other, amp, min_ratio=1.3):
+    """Keep the jumps where the opposite sweep is on another branch at either end: a steep
+    flank that both directions trace alike is not a jump."""
+    if not other:
+        return js
+    this = {round(r['value_display']): r[amp] for r in rows}
+    back = {round(r['value_display']): r[amp] for r in other}
+
+    def differs(rpm):
+        a, b = this.get(round(rpm)), back.get(round(rpm))
+        return bool(a and b) and max(a, b) / min(a, b) > min_ratio
+
+    return [j for j in js if differs(j[0]) or differs(j[1])]
+
+
+def _chains_marked(js, hysteretic):
+    """Chains of jumps, each with whether any of its jumps is hysteretic."""
+    keep = set(hysteretic)
+    marked = []
+    for chain in _chains(js):
+        steps = list(zip(chain[0], chain[0][1:]))
+        marked.append((chain, any(j[:2] in steps for j in keep)))
+    return marked
 
 
 def _chains(js):
