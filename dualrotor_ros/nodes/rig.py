@@ -163,7 +163,10 @@ class Rig(Node):
 
         reliable = QoSProfile(depth=10)
         events = QoSProfile(depth=100)   # several per block: keep a burst for a slow reader
-        self.pub_displacement = self.create_publisher(PointCloud2, T.DISPLACEMENT, reliable)
+        # A reliable keep-last writer drops its oldest unacknowledged sample when the history is
+        # full: 2 s of blocks lets a reader (the recorder) stall that long without a gap.
+        blocks = QoSProfile(depth=min(int(2 * publish_rate) + 10, 1000))
+        self.pub_displacement = self.create_publisher(PointCloud2, T.DISPLACEMENT, blocks)
         self.pub_preview = self.create_publisher(JointState, T.DISPLACEMENT_PREVIEW, events)
         self.pub_joints = self.create_publisher(JointState, T.JOINT_STATES, events)
         self.pub_keyphasor = {r: self.create_publisher(TimeReference, T.KEYPHASOR[r], events)
