@@ -2,15 +2,12 @@
 import numpy as np
 import pytest
 
+from dualrotor_ros.analysis.synthetic import logistic_map
 from dualrotor_ros.analysis import AnalysisError, zero_one_test
 
 
 def _logistic(n, r, x0=0.3, skip=500):
-    x = np.empty(n + skip)
-    x[0] = x0
-    for i in range(n + skip - 1):
-        x[i + 1] = r * x[i] * (1 - x[i])
-    return x[skip:]
+    return logistic_map(n, r, x0, skip)
 
 
 def test_logistic_r4_is_chaotic():

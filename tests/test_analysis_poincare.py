@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 
+from dualrotor_ros.analysis.synthetic import logistic_map
 from dualrotor_ros.analysis import (AnalysisError, classify_motion, closed_curve_fraction,
                                     equivalent_period, poincare_section)
 
@@ -53,11 +54,7 @@ def test_p3_sequence_and_tolerance():
 
 
 def _logistic(n, r=4.0, x0=0.3, skip=100):
-    x = np.empty(n + skip)
-    x[0] = x0
-    for i in range(n + skip - 1):
-        x[i + 1] = r * x[i] * (1 - x[i])
-    return x[skip:]
+    return logistic_map(n, r, x0, skip)
 
 
 def test_logistic_map_embedded_is_chaotic():

@@ -20,8 +20,26 @@ _ENBW_BINS = {'boxcar': 1.0, 'hann': 1.5, 'hamming': 1.363, 'blackman': 1.727,
               'blackmanharris': 2.004, 'flattop': 3.770}
 
 
+class _Lines:
+    """What both spectra share: peak-to-peak view, labels and serialisation."""
+
+    @property
+    def amplitude_um_pp(self):
+        return 2.0 * self.amplitude_um
+
+    def label(self):
+        return (f'{self.window} window, Δf = {self.resolution_hz:.4g} Hz '
+                f'(ENBW {self.enbw_hz:.4g} Hz), {self.averages} avg')
+
+    def to_dict(self):
+        d = asdict(self)
+        d['freq_hz'] = self.freq_hz.tolist()
+        d['amplitude_um'] = self.amplitude_um.tolist()
+        return d
+
+
 @dataclass
-class Spectrum:
+class Spectrum(_Lines):
     """One-sided amplitude spectrum of a real signal."""
 
     freq_hz: np.ndarray
@@ -32,10 +50,6 @@ class Spectrum:
     nperseg: int
     averages: int
     probe: str = ''
-
-    @property
-    def amplitude_um_pp(self):
-        return 2.0 * self.amplitude_um
 
     def peaks(self, n=5, min_um=0.0):
         """The n largest local maxima as (freq_hz, amplitude_um) sorted by amplitude."""
@@ -54,19 +68,9 @@ class Spectrum:
         i = np.flatnonzero(sel)[np.argmax(self.amplitude_um[sel])]
         return float(self.freq_hz[i]), float(self.amplitude_um[i])
 
-    def label(self):
-        return (f'{self.window} window, Δf = {self.resolution_hz:.4g} Hz '
-                f'(ENBW {self.enbw_hz:.4g} Hz), {self.averages} avg')
-
-    def to_dict(self):
-        d = asdict(self)
-        d['freq_hz'] = self.freq_hz.tolist()
-        d['amplitude_um'] = self.amplitude_um.tolist()
-        return d
-
 
 @dataclass
-class FullSpectrum:
+class FullSpectrum(_Lines):
     """Two-sided spectrum of X + jY: positive frequencies = forward whirl (rotation x -> y)."""
 
     freq_hz: np.ndarray               # ascending, negative = backward
@@ -78,10 +82,6 @@ class FullSpectrum:
     averages: int
     probes: tuple = ()
 
-    @property
-    def amplitude_um_pp(self):
-        return 2.0 * self.amplitude_um
-
     def line(self, f_hz, search_hz=None):
         """(freq_hz, amplitude_um) of the largest bin near f_hz (signed: <0 = backward)."""
         half = self.enbw_hz if search_hz is None else search_hz
@@ -92,16 +92,6 @@ class FullSpectrum:
     def forward_backward(self, f_hz):
         """(forward, backward) circle radii in µm at |f_hz|: the orbit's whirl split."""
         return self.line(abs(f_hz))[1], self.line(-abs(f_hz))[1]
-
-    def label(self):
-        return (f'{self.window} window, Δf = {self.resolution_hz:.4g} Hz '
-                f'(ENBW {self.enbw_hz:.4g} Hz), {self.averages} avg')
-
-    def to_dict(self):
-        d = asdict(self)
-        d['freq_hz'] = self.freq_hz.tolist()
-        d['amplitude_um'] = self.amplitude_um.tolist()
-        return d
 
 
 def _segment(n, fs, window, resolution_hz, averages):

@@ -138,3 +138,12 @@ def write_synthetic_bag(path, duration=2.0, fs=2000.0, block=100, **kw):
     t, sig, kps, speeds = synthetic_signals(duration, fs, **kw)
     info = write_bag(path, t, sig, kps, speeds, fs=fs, block=block, **write_opts)
     return info, t, sig, kps, speeds
+
+
+def logistic_map(n, r=4.0, x0=0.3, skip=500):
+    """n iterates of x -> r x (1 - x) after ``skip``: chaotic at r = 4, periodic below 3.57."""
+    x = np.empty(n + skip)
+    x[0] = x0
+    for i in range(n + skip - 1):
+        x[i + 1] = r * x[i] * (1 - x[i])
+    return x[skip:]
