@@ -78,3 +78,14 @@ def test_setpoints_refused_with_the_limit():
         sim.update_parameters({'rotor_inner.mass': 10.0})
     with pytest.raises(ParameterError, match='bearing_3.clearance'):
         sim.update_parameters({'bearing_3.clearance': -1.0})
+
+
+def test_model_core_imports_no_ros():
+    code = ('import sys, dualrotor_ros.model, dualrotor_ros.model.linear, '
+            'dualrotor_ros.model.reference, dualrotor_ros.simulate; '
+            'bad = [m for m in sys.modules if m.split(".")[0] in ("rclpy", "rosidl_runtime_py") '
+            'or m.startswith("dualrotor_ros.nodes")]; print(bad); sys.exit(1 if bad else 0)')
+    import subprocess
+    import sys
+    result = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)
+    assert result.returncode == 0, result.stdout + result.stderr
