@@ -1,5 +1,7 @@
 """Parameter set: loading, scenarios and refusal of bad input (issue 2 section 4)."""
 import math
+import subprocess
+import sys
 
 import pytest
 
@@ -85,7 +87,5 @@ def test_model_core_imports_no_ros():
             'dualrotor_ros.model.reference, dualrotor_ros.simulate; '
             'bad = [m for m in sys.modules if m.split(".")[0] in ("rclpy", "rosidl_runtime_py") '
             'or m.startswith("dualrotor_ros.nodes")]; print(bad); sys.exit(1 if bad else 0)')
-    import subprocess
-    import sys
     result = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)
     assert result.returncode == 0, result.stdout + result.stderr
