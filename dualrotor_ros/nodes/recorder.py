@@ -2,13 +2,14 @@
 
 Raw subscriptions: the serialised bytes are written as received, with rosbag2's times
 (log_time = receive time, publish_time = DDS source time). The subscriptions live on a hidden
-intake node that no executor waits on; a 20 Hz timer drains them. One executor wake-up per
-message costs ~0.4 ms of Python in rclpy, which is 20 % of a core at the rig's default rate; the
-drain makes it a few % and keeps up at 20x. DDS stamps the receive time, so batching the takes
-does not move log times. Topics are discovered periodically
-and subscribed with QoS adapted to what their publishers offer; the offers are recorded.
-SIGINT/SIGTERM finish the bag (summary, statistics, metadata.yaml); after SIGKILL run
-`dualrotor bag recover`.
+intake node that no executor waits on; the main thread drains them every 50 ms from a plain
+sleep loop, which also runs discovery and diagnostics. An rclpy executor wake-up costs ~0.5 ms
+of Python: one per message would be 20 % of a core at the rig's default rate, and even a 20 Hz
+drain timer alone was 1.5 %. An executor on a side thread only serves the parameter services.
+DDS stamps the receive time, so batching the takes does not move log times. Topics are
+discovered periodically and subscribed with QoS adapted to what their publishers offer; the
+offers are recorded. SIGINT/SIGTERM finish the bag (summary, statistics, metadata.yaml) with
+what was still queued; after SIGKILL run `dualrotor bag recover`.
 
 Parameters: output_dir (default recordings/dualrotor_<date-time>), topics (default: what the
 rig publishes, relative names resolved in the node namespace), topics_regex (if set, record every
@@ -18,14 +19,17 @@ split_duration_s (0 = no split), chunk_size (bytes, uncompressed), use_sim_time_
 """
 import os
 import re
+import signal
 import sys
+import threading
 import time
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
 
 from dualrotor_ros import topics as contract
 from dualrotor_ros.bag.errors import BagError
@@ -72,10 +76,24 @@ class Recorder(Node):
                            context=self.context)
         self.started = time.monotonic()
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, 10)
+        self.discovery_interval_s = param('discovery_interval_s').value
+        self.drain_interval_s = param('drain_interval_s').value
         self.discover()
-        self.create_timer(param('discovery_interval_s').value, self.discover)
-        self.create_timer(param('drain_interval_s').value, self.drain)
-        self.create_timer(1.0, self.publish_diagnostics)
+
+    def run(self, stop):
+        """Record until `stop` is set: drain every drain_interval_s, discover and report on
+        their own periods. All writer access is on this one thread."""
+        next_discovery = next_report = time.monotonic()
+        while not stop.is_set():
+            time.sleep(self.drain_interval_s)   # a signal handler runs during the sleep
+            self.drain()
+            now = time.monotonic()
+            if now >= next_discovery:
+                self.discover()
+                next_discovery = now + self.discovery_interval_s
+            if now >= next_report:
+                self.publish_diagnostics()
+                next_report = now + 1.0
 
     def selected(self, topic, types):
         if self.topics_regex is not None:
@@ -152,10 +170,7 @@ class Recorder(Node):
 
     def finish(self):
         """Write what is still queued, close the bag and log what was recorded."""
-        try:
-            self.drain()
-        except Exception as exc:   # context already shut down: the queues are gone
-            self.get_logger().debug(f'final drain skipped: {exc}')
+        self.drain()
         self.writer.close()
         elapsed = time.monotonic() - self.started
         lines = [f'bag finished: {self.writer.directory} ({len(self.writer.files)} file(s), '
@@ -166,25 +181,48 @@ class Recorder(Node):
         self.get_logger().info('\n'.join(lines))
 
 
+def serve(executor, stop):
+    """Side thread: parameter services and the like (the node has no timers or
+    subscriptions, so this sleeps in rcl_wait almost always). Ends after `stop` is set and
+    the node's wake-up guard condition triggered (Executor.wake() would not end a spin_once)."""
+    while not stop.is_set():
+        executor.spin_once()
+
+
 def main(args=None):
-    rclpy.init(args=args)
-    recorder = None
+    # Own signal handling: SIGINT/SIGTERM end the recording loop with the context still up,
+    # so the final drain can take what is queued (rclpy's handlers would shut the context).
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    recorder = executor = server = None
     exit_code = 0
     try:
         recorder = Recorder()
-        rclpy.spin(recorder)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        executor = SingleThreadedExecutor()
+        executor.add_node(recorder)
+        wake = recorder.create_guard_condition(lambda: None)
+        server = threading.Thread(target=serve, args=(executor, stop), daemon=True)
+        server.start()
+        recorder.run(stop)
     except BagError as exc:
         print(f'recorder: error: {exc}', file=sys.stderr)
         exit_code = 1
     finally:
+        stop.set()
         if recorder is not None:
             try:
                 recorder.finish()
             except BagError as exc:
                 print(f'recorder: error: cannot finish the bag: {exc}', file=sys.stderr)
                 exit_code = 1
+        if server is not None:
+            wake.trigger()
+            server.join(timeout=5.0)
+        if executor is not None:
+            executor.shutdown()
+        if recorder is not None:
             recorder.intake.destroy_node()
             recorder.destroy_node()
         rclpy.try_shutdown()
