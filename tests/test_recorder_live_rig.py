@@ -222,8 +222,9 @@ def test_live_rig_recording_is_complete_for_independent_readers(tmp_path):
         turn_s = 2 * math.pi / info['parameters'][f'drive.{rotor}_speed']
         error = np.abs(np.diff(kp) * 1e-9 - turn_s)
         assert error.max() < 1e-6, f'{rotor}: keyphasor interval off by {error.max():.3g} s'
-        # Each subscription matched on its own: allow 0.1 s at either end of the blocks.
-        assert kp[0] - first_ns < (turn_s + 0.1) * 1e9 and end_ns - kp[-1] < (turn_s + 0.1) * 1e9
+        # Each subscription matched on its own (up to ~0.5 s apart when discovery is slow);
+        # all end at the recorder's final drain.
+        assert kp[0] - first_ns < 1e9 and end_ns - kp[-1] < (turn_s + 0.1) * 1e9
         assert all(p['frame_id'] == T.KEYPHASOR_FRAME[rotor] and p['time_ref'] == p['stamp']
                    and p['source'] == T.KEYPHASOR_SOURCE[rotor] for p in pulses)
 

@@ -35,15 +35,18 @@ def window(messages, start_ns, end_ns):
 
 
 def test_offline_simulation_equals_live_recording(tmp_path):
-    offline = simulate('--scenario', SCENARIO, '--set', '='.join(OVERRIDE), '--duration',
-                       str(LIVE_S + 1.0), '--out', str(tmp_path / 'offline'), '--quiet')
     record_live(tmp_path / 'live', DOMAIN, LIVE_S, f'scenario:={SCENARIO}', ':='.join(OVERRIDE))
-    out, err = offline.communicate(timeout=120)
+    live, live_schemas, _ = read_mcap(next((tmp_path / 'live').glob('*.mcap')))
+    live = {topic: [c for _, _, c in items] for topic, items in live.items()}
+    # DDS discovery sometimes takes ~3 s here, so the recording may start late in sim time:
+    # the offline run covers up to the last live block.
+    offline = simulate('--scenario', SCENARIO, '--set', '='.join(OVERRIDE), '--duration',
+                       str(live[TOPIC[T.DISPLACEMENT]][-1]['stamp'] * 1e-9 + 0.1),
+                       '--out', str(tmp_path / 'offline'), '--quiet')
+    _, err = offline.communicate(timeout=120)
     assert offline.returncode == 0, err
     sim, sim_schemas, _ = read_mcap(next((tmp_path / 'offline').glob('*.mcap')))
-    live, live_schemas, _ = read_mcap(next((tmp_path / 'live').glob('*.mcap')))
     sim = {topic: [c for _, _, c in items] for topic, items in sim.items()}
-    live = {topic: [c for _, _, c in items] for topic, items in live.items()}
 
     # The same topics with the same schemas (the live bag also has both nodes' diagnostics).
     assert set(sim) == set(live) - {TOPIC[T.DIAGNOSTICS]}
@@ -58,7 +61,7 @@ def test_offline_simulation_equals_live_recording(tmp_path):
     sim_blocks = by_stamp(sim[TOPIC[T.DISPLACEMENT]])
     live_blocks = live[TOPIC[T.DISPLACEMENT]]
     common = [b for b in live_blocks if b['stamp'] <= max(sim_blocks)]
-    assert len(common) >= MIN_COMMON_BLOCKS
+    assert len(common) == len(live_blocks) >= MIN_COMMON_BLOCKS
     for block in common:
         assert block == sim_blocks.get(block['stamp']), f'block at {block["stamp"]} ns differs'
 
@@ -68,9 +71,10 @@ def test_offline_simulation_equals_live_recording(tmp_path):
     for topic in (TOPIC[T.DISPLACEMENT_PREVIEW], TOPIC[T.JOINT_STATES],
                   TOPIC[T.KEYPHASOR['inner']], TOPIC[T.KEYPHASOR['outer']]):
         live_part = window(live[topic], start, end)
-        # Each subscription matched and ended on its own: allow a little less at either end.
+        # Each subscription matched on its own (up to ~0.5 s apart when discovery is slow);
+        # all end at the recorder's final drain.
         first, last = live_part[0]['stamp'], live_part[-1]['stamp']
-        assert first - start < 0.1e9 and end - last < 0.1e9, topic
+        assert first - start < 1e9 and end - last < 0.1e9, topic
         assert live_part == window(sim[topic], first, last + 1), f'{topic} differs'
 
 
