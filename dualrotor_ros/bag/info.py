@@ -7,7 +7,7 @@ from collections import Counter
 from mcap.opcode import Opcode
 
 from .reader import open_bag
-from .scan import Scanner, ScanStop, chunk_records
+from .scan import Scanner, ScanStop, data_records
 
 
 def _size_text(size_bytes):
@@ -71,15 +71,11 @@ def validate_file(info):
     with open(info.path, 'rb') as stream:
         scanner = Scanner(stream, info.size_bytes)
         try:
-            for scanned in scanner.records():
+            for scanned, inner in data_records(scanner):
                 if scanned.opcode == Opcode.DATA_END:
                     data_end = (scanned.record, scanner.data_section_crc)
-                    break
-                if scanned.opcode == Opcode.CHUNK:
+                elif scanned.opcode == Opcode.CHUNK:
                     chunks[scanned.offset] = (scanned.length, scanned.record)
-                    inner = chunk_records(scanned.record, scanned.offset)
-                else:
-                    inner = [scanned.record]
                 for record in inner:
                     kind = type(record).__name__
                     if kind == 'Schema':

@@ -15,7 +15,7 @@ from mcap.opcode import Opcode
 
 from .errors import BagError
 from .qos import load_profiles
-from .scan import Scanner, ScanStop, chunk_records
+from .scan import Scanner, ScanStop, data_records
 from .writer import BagWriter
 
 SPLIT_INDEX = re.compile(r'_(\d+)\.mcap$')
@@ -67,14 +67,9 @@ def _salvage_file(path, writer, report, compression_seen):
     with stream:
         scanner = Scanner(stream, size)
         try:
-            for scanned in scanner.records():
-                if scanned.opcode == Opcode.DATA_END:
-                    break
+            for scanned, records in data_records(scanner):
                 if scanned.opcode == Opcode.CHUNK:
                     compression_seen.add(scanned.record.compression or 'none')
-                    records = chunk_records(scanned.record, scanned.offset)
-                else:
-                    records = [scanned.record]
                 for record in records:
                     kind = type(record).__name__
                     if kind == 'Schema':

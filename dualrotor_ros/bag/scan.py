@@ -92,6 +92,19 @@ class Scanner:
                 return
 
 
+def data_records(scanner):
+    """(scanned, records) for each record of the data section, chunks opened (their records
+    decompressed and CRC checked); stops at DataEnd, yielded with no records."""
+    for scanned in scanner.records():
+        if scanned.opcode == Opcode.DATA_END:
+            yield scanned, []
+            return
+        if scanned.opcode == Opcode.CHUNK:
+            yield scanned, chunk_records(scanned.record, scanned.offset)
+        else:
+            yield scanned, [scanned.record]
+
+
 def chunk_records(chunk, offset):
     """Records inside a chunk, decompressed, CRC checked; ScanStop if it is damaged."""
     try:
