@@ -257,3 +257,11 @@ def test_independent_linear_ramps_and_speed_ratio():
     sim.set_speed_setpoint('inner', 300.0)
     sim.run(3.0)
     assert sim.speeds == pytest.approx([300.0, 360.0], rel=1e-12)
+
+
+def test_ratio_follower_ramps_locked_from_reset():
+    p = load_parameters('S3-I', {'drive.inner_speed': 100.0, 'drive.max_acceleration': 200.0})
+    sim = Simulator(p)
+    sim.set_speed_setpoint('inner', 300.0)
+    block = sim.advance(4000)
+    assert block.speed[:, 1] == pytest.approx(1.2 * block.speed[:, 0], rel=1e-10)

@@ -130,6 +130,7 @@ class Simulator:
         self.speed_ratio = p['drive.speed_ratio']
         if self.speed_ratio > 0:
             self.drive[1, :2] = self.speed_ratio * self.drive[0, :2]
+        self.set_max_acceleration(p['drive.max_acceleration'])   # the outer's scales with ratio
         self.sample_index = 0
         self.diverged = None
 
