@@ -3,6 +3,7 @@ bare `.mcap` files. Used by the analysis, replay and `dualrotor bag info`; needs
 
 Every bad input raises BagError naming the file and the problem.
 """
+import contextlib
 import heapq
 import io
 import os
@@ -106,9 +107,24 @@ def check_summary_crc(path, stream, size, footer):
                                 f'{footer.summary_crc:#010x})')
 
 
+@contextlib.contextmanager
+def _bag_errors(path, missing, corrupted):
+    """Turn whatever reading a file raises into one BagError that names the file."""
+    try:
+        yield
+    except BagError:
+        raise
+    except FileNotFoundError:
+        raise _file_error(path, missing) from None
+    except OSError as exc:
+        raise _file_error(path, f'cannot read: {exc.strerror or exc}') from None
+    except Exception as exc:   # corrupted bytes fail in many ways: say where, not a traceback
+        raise _file_error(path, f'{corrupted} ({type(exc).__name__}: {exc})') from None
+
+
 def read_file_info(path):
     """Open one MCAP file and read its header and summary; BagError if it is not usable."""
-    try:
+    with _bag_errors(path, 'no such file', 'corrupted MCAP file'):
         size = os.path.getsize(path)
         with open(path, 'rb') as stream:
             footer = read_footer(path, stream, size)
@@ -128,14 +144,6 @@ def read_file_info(path):
                     rosbag2 = record.metadata
         return McapFileInfo(path, size, header, summary, footer,
                             _parse_rosbag2_record(path, rosbag2))
-    except BagError:
-        raise
-    except FileNotFoundError:
-        raise _file_error(path, 'no such file') from None
-    except OSError as exc:
-        raise _file_error(path, f'cannot read: {exc.strerror or exc}') from None
-    except Exception as exc:   # any parse failure of corrupted bytes: say where, not a traceback
-        raise _file_error(path, f'corrupted MCAP file ({type(exc).__name__}: {exc})') from None
 
 
 def _parse_rosbag2_record(path, record):
@@ -336,20 +344,13 @@ class BagReader:
     @staticmethod
     def _file_records(info, topics):
         path = info.path
-        try:
+        # CRC mismatch, bad compression, a bad record: all named with the file.
+        with _bag_errors(path, 'file disappeared while reading', 'corrupted MCAP data'):
             with open(path, 'rb') as raw:
                 stream = io.BufferedReader(raw, buffer_size=1 << 20)
                 reader = SeekingReader(stream, validate_crcs=True,
                                        record_size_limit=info.size_bytes)
                 yield from reader.iter_messages(topics=topics, log_time_order=True)
-        except BagError:
-            raise
-        except FileNotFoundError:
-            raise _file_error(path, 'file disappeared while reading') from None
-        except OSError as exc:
-            raise _file_error(path, f'cannot read: {exc.strerror or exc}') from None
-        except Exception as exc:   # CRC mismatch, bad compression, bad record: name the file
-            raise _file_error(path, f'corrupted MCAP data ({type(exc).__name__}: {exc})') from None
 
 
 def _profiles_from_yaml(value):
