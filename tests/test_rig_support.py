@@ -94,13 +94,18 @@ class Probe:
                          for r in T.ROTORS}
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
+        # rclpy entities must not be destroyed while the executor waits on them in another
+        # thread (InvalidHandle kills the spin thread): creation and destruction take this lock.
+        self.lock = threading.Lock()
         self.spinning = True
         self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
 
     def _spin(self):
         while self.spinning:
-            self.executor.spin_once(timeout_sec=0.05)
+            with self.lock:
+                self.executor.spin_once(timeout_sec=0.05)
+            time.sleep(0)   # hand the lock to a waiting create/destroy
 
     def close(self):
         self.spinning = False
@@ -111,8 +116,9 @@ class Probe:
 
     def keep_only(self, *topics):
         """Drop the other subscriptions (receiving everything costs CPU the rig may need)."""
-        for topic in set(self.subscriptions) - set(topics):
-            self.node.destroy_subscription(self.subscriptions.pop(topic))
+        with self.lock:
+            for topic in set(self.subscriptions) - set(topics):
+                self.node.destroy_subscription(self.subscriptions.pop(topic))
 
     # -- waiting and recording -------------------------------------------------------------
     def wait_for(self, predicate, timeout, what):
@@ -142,14 +148,16 @@ class Probe:
 
     # -- rig control -----------------------------------------------------------------------
     def call(self, srv_type, name, request, timeout=10.0):
-        client = self.node.create_client(srv_type, f'{self.rig}/{name}')
+        with self.lock:
+            client = self.node.create_client(srv_type, f'{self.rig}/{name}')
         try:
             self.wait_for(client.service_is_ready, timeout, f'service {name}')
             future = client.call_async(request)
             self.wait_for(future.done, timeout, f'the {name} response')
             return future.result()
         finally:
-            self.node.destroy_client(client)
+            with self.lock:
+                self.node.destroy_client(client)
 
     def set_parameters(self, **values):
         """Set rig parameters (dotted names as keys with '__' for '.'); returns the results."""
