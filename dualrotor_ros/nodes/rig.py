@@ -32,6 +32,7 @@ catches up for a while, then slips (re-anchors: sim time falls behind wall time)
 it never drops or repeats samples.
 """
 import array
+import gc
 import importlib
 import math
 import signal
@@ -264,6 +265,9 @@ class Rig(Node):
                     if self.lag_s > self.block_wall_period():
                         self.late_blocks += 1
                 self.advance_and_publish()
+            # threading.Lock is not fair: without a yield, a rig catching up re-takes the lock
+            # block after block and a setpoint or service waits until it has caught up.
+            time.sleep(0)
 
     def slip(self, now):
         """Too far behind: let sim time fall behind wall time (no sample is dropped)."""
@@ -435,6 +439,10 @@ def main(args=None):
         print(f'rig: error: {exc}{hint}', file=sys.stderr)
         rclpy.try_shutdown()
         return 1
+    # Move everything loaded so far (numba, numpy, rclpy: ~10^5 objects) out of the collector's
+    # reach: a full collection over them stalled the stream for a few hundred ms.
+    gc.collect()
+    gc.freeze()
     executor = MultiThreadedExecutor(num_threads=4)
     executor.add_node(node)
     try:
