@@ -25,6 +25,7 @@ from sensor_msgs.msg import JointState, PointCloud2, TimeReference
 from std_msgs.msg import String
 
 from dualrotor_ros import topics as T
+from dualrotor_ros.analysis import AnalysisError, nx_vectors
 
 RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
 UM = 1e6
@@ -38,18 +39,15 @@ def sensor_qos(depth):
 
 
 def synchronous_vector(t, x, kp_times):
-    """1X vector of x(t) against once-per-turn times: (amplitude m pk-pk, phase lag deg).
-
-    Demodulates x by the shaft angle (linear between keyphasors) over the whole turns inside
-    the window; None if fewer than two keyphasors fall in it."""
+    """1X vector of x(t) against once-per-turn times, averaged over the window's whole turns:
+    (amplitude µm pk-pk, phase lag deg), or None without two keyphasors in the window."""
     kp = kp_times[(kp_times >= t[0]) & (kp_times <= t[-1])]
     if len(kp) < 2:
         return None
-    sel = (t >= kp[0]) & (t < kp[-1])
-    theta = np.interp(t[sel], kp, 2 * np.pi * np.arange(len(kp)))
-    xs = x[sel] - x[sel].mean()
-    c = 2.0 * np.mean(xs * np.exp(-1j * theta))    # x ~ Re(c e^{j theta}) = |c| cos(theta + arg c)
-    return 2.0 * abs(c), math.degrees(-np.angle(c)) % 360.0
+    try:
+        return nx_vectors(t, x, kp).mean_vector()
+    except AnalysisError:
+        return None
 
 
 class Monitor(Node):
@@ -129,7 +127,7 @@ class Monitor(Node):
             row = f'{name:<16}{np.ptp(x[:, i]) * UM:10.2f} µm pp'
             for rotor in T.ROTORS:
                 v = synchronous_vector(t, x[:, i], kp[rotor])
-                row += (f'{v[0] * UM:11.2f} µm pp ∠{v[1]:5.1f}°' if v is not None
+                row += (f'{v[0]:11.2f} µm pp ∠{v[1]:5.1f}°' if v is not None
                         else f'{"(no keyphasor)":>24}')
             lines.append(row)
         return '\n'.join(lines)
