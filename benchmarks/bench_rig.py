@@ -59,8 +59,10 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
+from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState, PointCloud2
 from std_msgs.msg import Float64
+from std_srvs.srv import SetBool
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DOMAIN = 89
@@ -72,7 +74,7 @@ BLOCK_RATE = 50.0
 class Listener:
     """Receives displacement and joint_states (reliable) in a spin thread of its own."""
 
-    def __init__(self):
+    def __init__(self, joints=True):
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=DOMAIN)
         self.node = Node('rig_bench', context=self.context)
@@ -81,9 +83,16 @@ class Listener:
         self.node.create_subscription(PointCloud2, 'displacement', lambda m: self.blocks.append(
             (time.monotonic(), m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec)),
             QoSProfile(depth=100))
-        self.node.create_subscription(JointState, 'joint_states', lambda m: self.joints.append(
-            (time.monotonic(), m.velocity[0])), QoSProfile(depth=100))
+        self.model_share = []   # (receive time, the rig's model_time_share diagnostic)
+        self.node.create_subscription(DiagnosticArray, 'diagnostics', self.on_diagnostics,
+                                      QoSProfile(depth=10))
+        if joints:
+            self.node.create_subscription(JointState, 'joint_states',
+                                          lambda m: self.joints.append(
+                                              (time.monotonic(), m.velocity[0])),
+                                          QoSProfile(depth=100))
         self.setpoint = self.node.create_publisher(Float64, 'inner/speed_setpoint', 10)
+        self.pause_client = self.node.create_client(SetBool, 'rig/pause')
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.running = True
@@ -93,6 +102,25 @@ class Listener:
     def spin(self):
         while self.running:
             self.executor.spin_once(timeout_sec=0.05)
+
+    def on_diagnostics(self, msg):
+        for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values}
+            if 'model_time_share' in values:
+                self.model_share.append((time.monotonic(), float(values['model_time_share'])))
+
+    def pause(self, paused, timeout=10.0):
+        """The rig's ~/pause service, answered (the executor thread spins the client)."""
+        deadline = time.monotonic() + timeout
+        while not self.pause_client.service_is_ready():
+            if time.monotonic() > deadline:
+                raise SystemExit('bench_rig: the rig offers no ~/pause service')
+            time.sleep(0.05)
+        future = self.pause_client.call_async(SetBool.Request(data=paused))
+        while not future.done():
+            if time.monotonic() > deadline:
+                raise SystemExit('bench_rig: no answer from the rig\'s ~/pause')
+            time.sleep(0.005)
 
     def close(self):
         self.running = False
@@ -106,8 +134,15 @@ def ros_env():
     return dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
 
 
+# Flat out, short windows alternate with the kernel alone (the rig paused): the host's speed
+# swung by up to 2x within a minute here (other virtual machines), which paired windows cancel.
+KERNEL_PAIR_S = 2.0
+RIG_SCRIPT = None   # --rig-script: another rig module to compare with (an A/B run)
+
+
 def start_rig(*params):
-    args = [os.path.join(REPO, '.venv', 'bin', 'rig'), '--ros-args']
+    args = ([sys.executable, RIG_SCRIPT] if RIG_SCRIPT else
+            [os.path.join(REPO, '.venv', 'bin', 'rig')]) + ['--ros-args']
     for p in params:
         args += ['-p', p]
     return subprocess.Popen(args, env=ros_env(), stdout=subprocess.DEVNULL,
@@ -139,25 +174,52 @@ def machine_cpu_s():
     return c.user + c.system + c.nice + getattr(c, 'irq', 0) + getattr(c, 'softirq', 0)
 
 
-def measure_windows(rig, listener, repeats, window, others=()):
-    """Per window: rig CPU (% of a core), achieved RTF, delivered blocks/s, machine CPU (% of
-    one core, all processes), other watched processes' CPU (% of a core)."""
+# The rig's threads by their OS names (nodes/lifecycle.py name_native_thread); Fast DDS names
+# its own 'dds.*'; the rest is the main thread and rclpy's.
+THREAD_GROUPS = (('stepping', 'rig-stepping'), ('publishing', 'rig-publishing'),
+                 ('executor', 'rig-executor'), ('dds', 'dds.'))
+
+
+def thread_cpu_s(proc):
+    """CPU seconds of the process's threads, summed per THREAD_GROUPS entry (+ 'other')."""
+    out = dict.fromkeys([g for g, _ in THREAD_GROUPS] + ['other'], 0.0)
+    for t in proc.threads():
+        try:
+            with open(f'/proc/{proc.pid}/task/{t.id}/comm') as f:
+                name = f.read().strip()
+        except OSError:   # the thread ended
+            continue
+        group = next((g for g, prefix in THREAD_GROUPS if name.startswith(prefix)), 'other')
+        out[group] += t.user_time + t.system_time
+    return out
+
+
+def measure_windows(rig, listener, repeats, window, others=(), before_each=None):
+    """Per window: rig CPU (% of a core) in all and per thread group, achieved RTF, delivered
+    blocks/s, machine CPU (% of one core, all processes), other watched processes' CPU; and
+    what `before_each()` returned, if given (it runs before each window)."""
     proc = psutil.Process(rig.pid)
     watched = [psutil.Process(p.pid) for p in others]
     out = []
     for _ in range(repeats):
+        paired = before_each() if before_each else None
         n0, c0, m0, t0 = len(listener.blocks), cpu_s(proc), machine_cpu_s(), time.monotonic()
-        o0 = [cpu_s(p) for p in watched]
+        o0, g0 = [cpu_s(p) for p in watched], thread_cpu_s(proc)
         time.sleep(window)
         c1, m1, t1 = cpu_s(proc), machine_cpu_s(), time.monotonic()
-        o1 = [cpu_s(p) for p in watched]
+        o1, g1 = [cpu_s(p) for p in watched], thread_cpu_s(proc)
         blocks = listener.blocks[n0:]
         span = blocks[-1][0] - blocks[0][0]
+        # The rig's own 1 Hz figures whose window lies inside this one (None: an older rig).
+        shares = [v for t, v in listener.model_share if t0 + 1.05 < t <= t1]
         out.append({'cpu': (c1 - c0) / (t1 - t0) * 100.0,
+                    'threads': {g: (g1[g] - g0[g]) / (t1 - t0) * 100.0 for g in g0},
                     'rtf': (blocks[-1][1] - blocks[0][1]) / span,
                     'blocks_per_s': (len(blocks) - 1) / span,
                     'machine': (m1 - m0) / (t1 - t0) * 100.0,
-                    'others': [(b - a) / (t1 - t0) * 100.0 for a, b in zip(o0, o1)]})
+                    'others': [(b - a) / (t1 - t0) * 100.0 for a, b in zip(o0, o1)],
+                    'paired': paired,
+                    'model_time_share': float(np.median(shares)) if shares else None})
     return out
 
 
@@ -182,12 +244,17 @@ def measure_latency(listener, count):
     return latencies
 
 
+_KERNEL_SIM = []
+
+
 def measure_kernel(repeats, window):
     """The model alone, S2 defaults, BLOCK_SAMPLES per advance: [(blocks/s wall, CPU s per
     block)] per window."""
-    from dualrotor_ros.model import Simulator, load_parameters
-    sim = Simulator(load_parameters('S2'))
-    sim.advance(BLOCK_SAMPLES)   # compile / load the cache
+    if not _KERNEL_SIM:
+        from dualrotor_ros.model import Simulator, load_parameters
+        _KERNEL_SIM.append(Simulator(load_parameters('S2')))
+        _KERNEL_SIM[0].advance(BLOCK_SAMPLES)   # compile / load the cache
+    sim = _KERNEL_SIM[0]
     out = []
     for _ in range(repeats):
         n, t0, c0 = 0, time.perf_counter(), time.thread_time()
@@ -198,13 +265,35 @@ def measure_kernel(repeats, window):
     return out
 
 
+def print_threads(mode, windows):
+    for group in windows[0]['threads']:
+        print(summary(f'{mode}: thread {group} (% of a core)',
+                      [w['threads'][group] for w in windows], '%'))
+
+
 def summary(name, values, unit, fmt='.1f'):
     v = np.array(values)
     return (f'{name:<44} median {np.median(v):{fmt}} {unit}   (min {v.min():{fmt}}, '
             f'max {v.max():{fmt}}, n = {len(v)})')
 
 
-def run(params, listener, repeats, window, latency_count=0, recorder=False):
+def kernel_while_paused(listener, window):
+    """The kernel alone in this process while the rig is paused, then the rig resumed: a
+    kernel figure taken next to each rig window, so a change in the host's speed (other
+    jobs, other virtual machines) moves both sides of the ratio alike."""
+    listener.pause(True)
+    time.sleep(0.2)
+    figure = measure_kernel(1, window)[0]
+    listener.pause(False)
+    time.sleep(0.5)   # the rig back at full speed
+    return figure
+
+
+def run(params, repeats, window, latency_count=0, recorder=False, joints=True,
+        paired_kernel=False):
+    """One rig and a listener of its own (displacement, and joint_states if `joints`); with
+    `paired_kernel`, the kernel alone is measured before each window, the rig paused."""
+    listener = Listener(joints)
     rig = start_rig(*params)
     workdir = tempfile.mkdtemp(prefix='bench_rig_')
     rec = None
@@ -214,7 +303,9 @@ def run(params, listener, repeats, window, latency_count=0, recorder=False):
             rec = start_recorder(workdir)
             time.sleep(4.0)   # discovery and its subscriptions
         time.sleep(2.0)    # past the start-up transient
-        windows = measure_windows(rig, listener, repeats, window, [rec] if rec else [])
+        windows = measure_windows(
+            rig, listener, repeats, window, [rec] if rec else [],
+            (lambda: kernel_while_paused(listener, KERNEL_PAIR_S)) if paired_kernel else None)
         latencies = measure_latency(listener, latency_count) if latency_count else []
     finally:
         for p in (rec, rig):
@@ -222,8 +313,7 @@ def run(params, listener, repeats, window, latency_count=0, recorder=False):
                 p.send_signal(2)
                 p.wait(timeout=30)
         shutil.rmtree(workdir, ignore_errors=True)
-        listener.blocks.clear()
-        listener.joints.clear()
+        listener.close()
     return windows, latencies
 
 
@@ -233,59 +323,94 @@ def main():
     p.add_argument('--window', type=float, default=10.0, help='seconds per window')
     p.add_argument('--latency-count', type=int, default=15)
     p.add_argument('--json', help='also write the raw figures to this file')
+    p.add_argument('--rig-script', help='run this rig module (a copy of dualrotor_ros/nodes/'
+                   'rig.py from another revision) instead of the installed rig, to compare')
+    p.add_argument('--pairs', type=int, default=10,
+                   help='flat out: rig windows, each after a kernel-alone window')
+    p.add_argument('--pair-window', type=float, default=3.0,
+                   help='flat out: seconds per rig window')
+    p.add_argument('--fast-joint-states', action='store_true',
+                   help='flat out, subscribe to joint_states too (default: displacement only)')
+    p.add_argument('--modes', default='rt,recorder,fast',
+                   help='comma-separated subset of rt, recorder, fast (default: all three)')
     a = p.parse_args()
-    listener = Listener()
-    try:
-        load = os.getloadavg()
-        print(f'machine: {psutil.cpu_count()} cores, load average '
-              f'{", ".join(f"{x:.2f}" for x in load)}', flush=True)
-        rt, latency = run([], listener, a.repeats, a.window, a.latency_count)
-        kernel = measure_kernel(a.repeats, min(a.window, 5.0))
-        rec, _ = run([], listener, a.repeats, a.window, recorder=True)
-        fast, _ = run(['real_time_factor:=0.0'], listener, a.repeats, a.window)
-        kernel += measure_kernel(a.repeats, min(a.window, 5.0))
-    finally:
-        listener.close()
+    modes = set(a.modes.split(','))
+    if not modes or not modes <= {'rt', 'recorder', 'fast'}:
+        p.error(f'--modes: a comma-separated subset of rt, recorder, fast, got {a.modes!r}')
+    global RIG_SCRIPT
+    RIG_SCRIPT = a.rig_script and os.path.abspath(a.rig_script)
+    rt = rec = fast = latency = []
+    load = os.getloadavg()
+    print(f'machine: {psutil.cpu_count()} cores, load average '
+          f'{", ".join(f"{x:.2f}" for x in load)}', flush=True)
+    if 'rt' in modes:
+        rt, latency = run([], a.repeats, a.window, a.latency_count)
+    kernel = measure_kernel(a.repeats, min(a.window, 5.0))
+    if 'recorder' in modes:
+        rec, _ = run([], a.repeats, a.window, recorder=True)
+    if 'fast' in modes:
+        # A displacement subscriber only: joint_states (4 per block) would make this process
+        # take a core's share from the rig on a 2-core machine and measure the listener.
+        fast, _ = run(['real_time_factor:=0.0'], a.pairs, a.pair_window,
+                      joints=a.fast_joint_states, paired_kernel=True)
+    kernel += measure_kernel(a.repeats, min(a.window, 5.0))
     kernel_bps = np.median([k[0] for k in kernel])
     kernel_cpu_per_block = np.median([k[1] for k in kernel])
-    cpu_rt = [w['cpu'] for w in rt]
-    cpu_rec = [w['cpu'] for w in rec]
-    fast_bps = [w['blocks_per_s'] for w in fast]
-    print(summary('real time: rig CPU (% of a core)', cpu_rt, '%'))
-    print(summary('real time: achieved RTF', [w['rtf'] for w in rt], 'x', '.4f'))
-    print(summary('real time: machine CPU (% of one core)', [w['machine'] for w in rt], '%'))
-    kernel_share = [w['blocks_per_s'] * kernel_cpu_per_block * 100 for w in rt]
-    print(summary('real time: of which kernel (% of a core)', kernel_share, '%'))
-    print(summary('real time: of which the rest (% of a core)',
-                  [c - k for c, k in zip(cpu_rt, kernel_share)], '%'))
-    print(summary('with recorder: rig CPU (% of a core)', cpu_rec, '%'))
-    print(summary('with recorder: recorder CPU (% of a core)', [w['others'][0] for w in rec],
-                  '%'))
-    print(summary('with recorder: machine CPU (% of one core)', [w['machine'] for w in rec], '%'))
+    checks = []
+    if rt:
+        cpu_rt = [w['cpu'] for w in rt]
+        print(summary('real time: rig CPU (% of a core)', cpu_rt, '%'))
+        print(summary('real time: achieved RTF', [w['rtf'] for w in rt], 'x', '.4f'))
+        print(summary('real time: machine CPU (% of one core)', [w['machine'] for w in rt], '%'))
+        kernel_share = [w['blocks_per_s'] * kernel_cpu_per_block * 100 for w in rt]
+        print(summary('real time: of which kernel (% of a core)', kernel_share, '%'))
+        print(summary('real time: of which the rest (% of a core)',
+                      [c - k for c, k in zip(cpu_rt, kernel_share)], '%'))
+        print_threads('real time', rt)
+        print(summary('setpoint -> first block latency',
+                      [x * 1e3 for x in latency] or [math.nan], 'ms'))
+        checks += [('CPU at real time <= 15 %', np.median(cpu_rt) <= 15.0),
+                   ('real time held (RTF within 5 %)',
+                    abs(np.median([w['rtf'] for w in rt]) - 1) < 0.05),
+                   ('latency < 50 ms', bool(latency) and np.median(latency) < 0.05)]
+    if rec:
+        cpu_rec = [w['cpu'] for w in rec]
+        print(summary('with recorder: rig CPU (% of a core)', cpu_rec, '%'))
+        print(summary('with recorder: recorder CPU (% of a core)',
+                      [w['others'][0] for w in rec], '%'))
+        print(summary('with recorder: machine CPU (% of one core)',
+                      [w['machine'] for w in rec], '%'))
+        checks.append(('CPU at real time with the recorder <= 20 %', np.median(cpu_rec) <= 20.0))
     print(summary('kernel alone: blocks/s', [k[0] for k in kernel], '/s', '.0f'))
     print(summary('kernel alone: CPU per block', [k[1] * 1e3 for k in kernel], 'ms', '.3f'))
-    print(summary('as fast as possible: blocks/s', fast_bps, '/s', '.0f'))
-    print(summary('as fast as possible: ratio to kernel alone',
-                  [b / kernel_bps for b in fast_bps], '', '.3f'))
-    # On a shared machine other jobs take CPU from both: blocks per CPU second of the rig
-    # against the kernel's (1 / CPU per block) is the load-independent form of the ratio.
-    print(summary('as fast as possible: blocks per rig CPU-s / kernel',
-                  [w['blocks_per_s'] / (w['cpu'] / 100) * kernel_cpu_per_block for w in fast],
-                  '', '.3f'))
-    print(summary('as fast as possible: achieved RTF', [w['rtf'] for w in fast], 'x', '.2f'))
-    print(summary('as fast as possible: rig CPU', [w['cpu'] for w in fast], '%'))
-    print(summary('as fast as possible: machine CPU (% of one core)',
-                  [w['machine'] for w in fast], '%'))
-    print(summary('setpoint -> first block latency', [x * 1e3 for x in latency] or [math.nan],
-                  'ms'))
-    ratio = np.median(fast_bps) / kernel_bps
-    checks = [('CPU at real time <= 15 %', np.median(cpu_rt) <= 15.0),
-              ('CPU at real time with the recorder <= 20 %', np.median(cpu_rec) <= 20.0),
-              ('real time held (RTF within 5 %)', abs(np.median([w['rtf'] for w in rt]) - 1)
-               < 0.05),
-              ('as fast as possible >= 0.9 of the kernel alone', ratio >= 0.9),
-              ('as fast as possible >= 10x', np.median([w['rtf'] for w in fast]) >= 10.0),
-              ('latency < 50 ms', bool(latency) and np.median(latency) < 0.05)]
+    if fast:
+        fast_bps = [w['blocks_per_s'] for w in fast]
+        print(summary('as fast as possible: blocks/s', fast_bps, '/s', '.0f'))
+        paired = [w['blocks_per_s'] / w['paired'][0] for w in fast]
+        print(summary('as fast as possible: kernel alone, rig paused', [w['paired'][0] for w in
+                                                                        fast], '/s', '.0f'))
+        print(summary('as fast as possible: ratio to the kernel next to it', paired, '', '.3f'))
+        print(summary('as fast as possible: ratio to kernel alone (all kernel runs)',
+                      [b / kernel_bps for b in fast_bps], '', '.3f'))
+        # On a shared machine other jobs take CPU from both: blocks per CPU second of the rig
+        # against the kernel's (1 / CPU per block) is the load-independent form of the ratio
+        # of work (the rig's publishing thread counts, though it runs beside the kernel).
+        print(summary('as fast as possible: blocks per rig CPU-s / kernel',
+                      [w['blocks_per_s'] / (w['cpu'] / 100) * kernel_cpu_per_block
+                       for w in fast], '', '.3f'))
+        shares = [w['model_time_share'] for w in fast if w['model_time_share'] is not None]
+        if shares:
+            print(summary('as fast as possible: rig\'s model_time_share', shares, '', '.3f'))
+        print(summary('as fast as possible: achieved RTF', [w['rtf'] for w in fast], 'x', '.2f'))
+        print(summary('as fast as possible: rig CPU', [w['cpu'] for w in fast], '%'))
+        print(summary('as fast as possible: kernel (% of a core)',
+                      [w['blocks_per_s'] * kernel_cpu_per_block * 100 for w in fast], '%'))
+        print_threads('as fast as possible', fast)
+        print(summary('as fast as possible: machine CPU (% of one core)',
+                      [w['machine'] for w in fast], '%'))
+        checks += [('as fast as possible >= 0.9 of the kernel alone (paired windows)',
+                    np.median(paired) >= 0.9),
+                   ('as fast as possible >= 10x', np.median([w['rtf'] for w in fast]) >= 10.0)]
     for text, ok in checks:
         print(f"{'PASS' if ok else 'MISS'}  {text}")
     if a.json:

@@ -198,6 +198,22 @@ def test_blocks_are_independent_of_block_size():
     assert np.array_equal(np.vstack(parts), one)
 
 
+def test_a_detached_block_outlives_the_next_advance():
+    """Block arrays are views of the simulator's buffers; detached() copies every one (the
+    rig hands blocks to its publishing thread while the next one is computed)."""
+    sim = Simulator(load_parameters('S2'))
+    block = sim.advance(200)
+    fields = ('probe', 'q', 'speed', 'angle', 'contact_load', 'acceleration')
+    before = {f: getattr(block, f).copy() for f in fields}
+    kept = block.detached()
+    sim.advance(200)
+    for f in fields:
+        assert not np.array_equal(getattr(block, f), before[f]) or f == 'speed', f
+        assert np.array_equal(getattr(kept, f), before[f]), f
+    assert (kept.first_sample, kept.t0, kept.n) == (0, 0.0, 200)
+    assert all(np.array_equal(a, b) for a, b in zip(kept.keyphasor, block.keyphasor))
+
+
 def test_divergence_is_detected_and_reset_recovers():
     sim = Simulator(load_parameters('S2', {'simulation.divergence_limit': 60 * UM}))
     with pytest.raises(SimulationDiverged) as err:

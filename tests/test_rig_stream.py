@@ -130,6 +130,9 @@ def test_diagnostics_at_1_hz(live):
         assert float(values['bearing_3_peak_contact_load_N']) > 0
         assert abs(float(values['inner_speed_rpm']) - 10000) < 1e-3
         assert int(values['late_blocks']) >= 0 and float(values['lag_s']) >= 0
+        # At real time the model takes a few per cent of the wall clock (1.7 ms per 20 ms
+        # block here), not most of it.
+        assert 0 < float(values['model_time_share']) < 0.5, values['model_time_share']
     achieved = [float(v['real_time_factor_achieved']) for _, v in diags[1:]]
     assert abs(np.median(achieved) - 1.0) < 0.05 or reported_slipping(live.got), achieved
 
@@ -145,6 +148,9 @@ def test_overload_slips_and_loses_no_sample(live):
         assert status.level == DiagnosticStatus.WARN and 'cannot keep up' in status.message
         assert int(values['slips']) > 0 and float(values['slipped_s']) > 0
         assert float(values['real_time_factor_achieved']) < 50
+        # Behind schedule the stepping thread hardly leaves the model (the messages are
+        # published by another thread): most of the wall clock is in Simulator.advance.
+        assert 0.5 < float(values['model_time_share']) <= 1.0, values['model_time_share']
         assert 'cannot keep up with real-time factor 100' in live.rig.output()
     finally:
         assert probe.set_parameters(real_time_factor=1.0)[0].successful

@@ -54,6 +54,13 @@ class Block:
     def times(self):
         return self.t0 + self.sample_period * np.arange(self.n)
 
+    def detached(self):
+        """A copy whose arrays outlive the next ``advance`` (for another thread to read)."""
+        return Block(self.first_sample, self.t0, self.sample_period, self.probe.copy(),
+                     self.q.copy(), self.speed.copy(), self.angle.copy(),
+                     self.contact_load.copy(), tuple(k.copy() for k in self.keyphasor),
+                     self.acceleration.copy())
+
 
 class Simulator:
     """The dual-rotor model with speed drive, probes and keyphasors, stepped by blocks."""

@@ -20,7 +20,12 @@
    on the main thread first (the rig starts its stepping thread there).
 5. At stop: `node.close()` if the node has one (errors in `errors` are one line, exit 1), then
    the executor thread ends, the executor and the node are destroyed, rclpy shut down.
+
+`name_native_thread()` gives the calling thread its Python name at the OS level too, so
+`top -H`, py-spy and the rig's benchmark can tell the executor, stepping and publishing threads
+apart (Python 3.11 names only its own thread objects).
 """
+import ctypes
 import os
 import signal
 import sys
@@ -33,6 +38,24 @@ EXIT_OK = 0
 EXIT_ERROR = 1
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
+
+
+_PR_SET_NAME = 15   # linux/prctl.h
+_LIBC = None
+
+
+def name_native_thread():
+    """The calling thread's OS name := its Python name (15 bytes at most); Linux only, and a
+    no-op where prctl is missing."""
+    global _LIBC
+    if not sys.platform.startswith('linux'):
+        return
+    try:
+        if _LIBC is None:
+            _LIBC = ctypes.CDLL(None)   # the process's own symbols: libc's prctl
+        _LIBC.prctl(_PR_SET_NAME, threading.current_thread().name.encode()[:15], 0, 0, 0)
+    except (OSError, AttributeError):
+        pass
 
 
 class ArgumentError(ValueError):
@@ -141,6 +164,7 @@ class Lifecycle:
 
     def serve(self, executor):
         """Side thread: the node's callbacks, blocking in rcl_wait until work or the wake-up."""
+        name_native_thread()
         while not self.stop.is_set():
             executor.spin_once()
 

@@ -18,7 +18,9 @@ Publishes (relative names, SI units, REP 103):
   joint_states          sensor_msgs/JointState inner_rotor/outer_rotor: angle rad, speed rad/s
   /clock                rosgraph_msgs/Clock after each block (when `publish_clock`)
   diagnostics           diagnostic_msgs/DiagnosticArray at 1 Hz: achieved real-time factor, lag,
-                        late blocks, slips, model health, peak contact loads, speeds, setpoints
+                        late blocks, slips, model health, model_time_share (wall-clock share
+                        the stepping thread spent in the model; flat out, 1 is the kernel's
+                        ceiling), peak contact loads, speeds, setpoints
   rig_info              std_msgs/String (YAML, transient local): sample rate, probes, parameters;
                         republished whenever a parameter changes
   faults                std_msgs/String (YAML, transient local): the ground truth of the fault and
@@ -40,8 +42,10 @@ Timing: the model steps on a thread of its own against a monotonic deadline coun
 from a wall-clock anchor (dualrotor_ros/pacing.py), so it neither drifts nor bunches. When the
 machine cannot keep up the rig catches up for a while (no sleep between blocks), then slips
 (re-anchors: sim time falls behind wall time) and says so; it never drops or repeats samples.
-The messages are CDR templates patched in place (dualrotor_ros/streams.py) and published as
-bytes; the executor (another thread) only serves setpoints, services, parameters and the 1 Hz
+The messages are CDR templates patched in place (dualrotor_ros/streams.py), serialised and
+published as bytes by a third thread, in block order, while the stepping thread computes the
+next block (the kernel releases the GIL): flat out, the stepping thread does little but
+physics. The executor (another thread) only serves setpoints, services, parameters and the 1 Hz
 diagnostics, blocking until one of them has work.
 """
 # First, before rclpy and numpy: a quiet Ctrl-C while the imports run (launch_guard.py).
@@ -49,6 +53,7 @@ from dualrotor_ros.nodes import launch_guard  # noqa: F401
 import contextlib
 import gc
 import math
+import queue
 import sys
 import threading
 import time
@@ -74,11 +79,14 @@ from dualrotor_ros.model import (PARAMETER_SPECS, ParameterError,
                                  SimulationDiverged, Simulator, load_parameters)
 from dualrotor_ros.model.parameters import StepSizeWarning
 from dualrotor_ros.model.statics import StaticSolveError
-from dualrotor_ros.nodes.lifecycle import run_node
+from dualrotor_ros.nodes.lifecycle import name_native_thread, run_node
 from dualrotor_ros.pacing import Pacer
 from dualrotor_ros.units import RPM_PER_RAD_S
 
 MAX_LAG_S = 0.5          # backlog the rig catches up; beyond it, it slips
+# Blocks computed but not yet published: one being published and one waiting keeps both
+# threads busy flat out; more would only let the model run ahead of its subscribers.
+OUTBOX_BLOCKS = 2
 WARN_INTERVAL_S = 5.0    # at most one "cannot keep up" log line per interval
 SUBSCRIBER_POLL_S = 0.05
 
@@ -161,6 +169,9 @@ class Rig(Node):
         self.stopping = False
         self.diverged = None
         self.stepper = None
+        self.sender = None
+        self.window_model_s = 0.0
+        self.outbox = queue.Queue(maxsize=OUTBOX_BLOCKS)   # (Block copy, publish /clock)
         # Both kernels load (or compile, 15-90 s each) here, where Ctrl-C still ends the start,
         # not on the stepping thread under the lock: a fault switched on later must not stall
         # the stream for a compile. The first block is published first.
@@ -228,21 +239,28 @@ class Rig(Node):
 
     # -- life cycle (dualrotor_ros.nodes.lifecycle) ----------------------------------------
     def start(self, stop):
+        self.sender = threading.Thread(target=self.send_loop, name='rig-publishing',
+                                       daemon=True)
+        self.sender.start()
         self.stepper = threading.Thread(target=self.step_loop, name='rig-stepping',
                                         daemon=True)
         self.stepper.start()
 
     def close(self):
-        """No block after this returns (shutdown)."""
+        """No block after this returns (shutdown); the blocks computed are all published."""
         self.stopping = True
         self.wake.set()
         if self.stepper is not None:
             self.stepper.join(timeout=10.0)
+        if self.sender is not None:
+            self.outbox.put(None)
+            self.sender.join(timeout=10.0)
 
     # -- stepping (its own thread) ---------------------------------------------------------
     def reset_counters(self):
         self.pacer.reset_counters()
         self.window_slips = 0
+        self.window_model_s = 0.0   # wall seconds in Simulator.advance since the last report
         self.window_wall = time.monotonic()
         self.window_sample = self.sim.sample_index
         self.peak_load = np.zeros(4)
@@ -260,6 +278,7 @@ class Rig(Node):
     def step_loop(self):
         """Advance and publish every block when it is due; sleep (woken early by pause,
         resume, reset, a rate change or shutdown) when none is."""
+        name_native_thread()
         if self.wait_for_subscribers:
             self.hold_for_subscribers()
         while True:
@@ -275,7 +294,7 @@ class Rig(Node):
                     block, self.first_block = self.first_block, None
                     self.publish_block(block if block is not None else self.advance())
                     self.pacer.anchor(self.sim.sample_index)
-                    self.window_wall = time.monotonic()
+                    self.window_wall, self.window_model_s = time.monotonic(), 0.0
                     wait = 0.0
                 else:
                     decision = self.pacer.next(self.sim.sample_index)
@@ -311,19 +330,49 @@ class Rig(Node):
     def advance(self):
         """The next block, or None if the model diverged (reported once)."""
         try:
-            return self.sim.advance(self.builder.block_samples)
+            t0 = time.perf_counter()
+            block = self.sim.advance(self.builder.block_samples)
+            self.window_model_s += time.perf_counter() - t0
+            return block
         except SimulationDiverged as exc:
             self.diverged = exc
             self.get_logger().error(f'{exc}; nothing is published until ~/reset')
             return None
 
     def publish_block(self, block):
+        """Queue a copy of the block (the simulator's arrays are overwritten by the next
+        advance) for the publishing thread; waits while the outbox is full."""
         if block is None:
             return
         np.maximum(self.peak_load, block.contact_load.max(axis=0), out=self.peak_load)
+        self.outbox.put((block.detached(), self.publish_clock))
+
+    def send_loop(self):
+        """The publishing thread: every queued block serialised (the builder's templates are
+        this thread's alone) and published, in order, until None."""
+        name_native_thread()
         publishers = self.publishers_by_topic
-        for topic, _, data in self.builder.messages(block, clock=self.publish_clock):
-            publishers[topic].publish(data)
+        while True:
+            item = self.outbox.get()
+            try:
+                if item is None:
+                    return
+                block, clock = item
+                for topic, _, data in self.builder.messages(block, clock=clock):
+                    publishers[topic].publish(data)
+            except Exception as exc:   # noqa: BLE001 - the thread must keep draining
+                # Only seen at shutdown (the context goes first); a dead publishing thread
+                # would leave the stepping thread blocked on a full outbox.
+                if not self.stopping:
+                    self.get_logger().error(f'publishing a block failed: {exc}')
+            finally:
+                self.outbox.task_done()
+
+    def flush(self):
+        """Wait until every block computed so far is published (under the lock: a service's
+        answer then follows the blocks before it, as when the stepping thread published)."""
+        if self.sender is not None and self.sender.is_alive():
+            self.outbox.join()
 
     # -- inputs (executor thread) ----------------------------------------------------------
     @contextlib.contextmanager
@@ -347,6 +396,7 @@ class Rig(Node):
 
     def on_reset(self, request, response):
         with self.control():
+            self.flush()
             self.sim.reset()
             self.first_block = None
             self.diverged = None
@@ -363,11 +413,12 @@ class Rig(Node):
 
     def on_pause(self, request, response):
         with self.control():
+            self.flush()
             if self.paused and not request.data:
                 # Resume from the same sample: no catch-up burst, no gap.
                 if self.pacer.anchored:
                     self.pacer.anchor(self.sim.sample_index)
-                self.window_wall = time.monotonic()
+                self.window_wall, self.window_model_s = time.monotonic(), 0.0
             self.paused = bool(request.data)
             t = self.sim.time
         self.wake.set()
@@ -396,6 +447,7 @@ class Rig(Node):
             if rtf is not None and rtf != self.rtf:
                 self.pacer.set_rate(float(rtf), self.sim.sample_index)
                 self.window_wall, self.window_sample = time.monotonic(), self.sim.sample_index
+                self.window_model_s = 0.0
         self.wake.set()
         if model:
             self.publish_info()
@@ -422,7 +474,12 @@ class Rig(Node):
             now = time.monotonic()
             sim_s = (self.sim.sample_index - self.window_sample) / self.builder.sample_rate
             achieved = sim_s / (now - self.window_wall) if now > self.window_wall else 0.0
+            # Flat out this is how close the rig runs to the kernel's own ceiling (1); at real
+            # time, the model's share of the wall clock.
+            model_share = (self.window_model_s / (now - self.window_wall)
+                           if now > self.window_wall else 0.0)
             self.window_wall, self.window_sample = now, self.sim.sample_index
+            self.window_model_s = 0.0
             speeds, setpoints = self.sim.speeds, self.sim.setpoints
             peak, self.peak_load = self.peak_load, np.zeros(4)
             window_slips, self.window_slips = self.window_slips, pacer.slips
@@ -447,6 +504,7 @@ class Rig(Node):
                 'slipped_s': f'{pacer.slipped_s:.6f}',
                 'slips': str(pacer.slips),
                 'late_blocks': str(pacer.late_blocks),
+                'model_time_share': f'{model_share:.4f}',
             }
             for i, load in enumerate(peak):
                 values[f'bearing_{i + 1}_peak_contact_load_N'] = f'{load:.6g}'
