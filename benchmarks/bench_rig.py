@@ -1,6 +1,7 @@
 """Benchmark of the live rig (a `rig` process, measured from this one over real DDS).
 
-    .venv/bin/python benchmarks/bench_rig.py [--repeats 3] [--window 10] [--json OUT]
+    .venv/bin/python benchmarks/bench_rig.py [--repeats 3] [--window 10] [--pairs 10]
+        [--modes rt,recorder,fast] [--json OUT] [--rig-script OTHER_REVISION/rig.py]
 
 1. Default configuration at real time with one reliable subscriber (displacement and
    joint_states, this process): CPU share of the rig process (psutil, user + system over the
@@ -8,39 +9,50 @@
    real-time factor. Target: <= 15 % of one core.
 2. The same with the recorder subscribed too (a `recorder` process writing a bag to a temporary
    directory). Target: <= 20 % of one core (the rig's share; the recorder's own is shown).
-3. As fast as possible (real_time_factor 0), with the same subscriber, so serialisation and
-   publishing are included: blocks per second delivered, against the blocks per second the
-   model kernel alone reaches for the same block in this process, measured between the rig
-   runs (`Simulator.advance`, nothing else). Targets: >= 0.9 of the kernel and >= 10x real time.
-   On a loaded machine the wall-clock ratio swings with the other jobs; the ratio of blocks
-   per CPU second (the rig's, against the kernel's) is printed beside it.
+3. As fast as possible (real_time_factor 0) with a reliable displacement subscriber: blocks per
+   second delivered, against the blocks per second the model alone (`Simulator.advance`,
+   nothing else, in this process) reaches in a window just before, while the rig is paused
+   (~/pause): `--pairs` such pairs, the ratio per pair, its median. Targets: >= 0.9 of the
+   kernel and >= 10x real time. The rig's own `model_time_share` diagnostic (the wall-clock
+   share its stepping thread spends in the model, taken in the same windows) is printed too:
+   it does not move with the host's speed.
 4. Latency at real time from a setpoint message to the first joint_states message of the block
    that shows the new drive command (its speed leaves the old value). Target: < 50 ms.
-The CPU split at real time: the kernel's share is the delivered block rate times the kernel's
-CPU seconds per block (measured alone); the rest (ROS, messages, pacing) is the remainder.
-Figures are medians over the repeated windows (the machine is shared); min and max are shown,
-and the machine's load (all cores, % of one core, the rig included) over each window.
+The CPU split: per thread of the rig, by OS thread name (stepping, publishing, executor, Fast
+DDS's dds.*, other), and at real time the kernel's share as the delivered block rate times the
+CPU per block of the model alone called at the same pace (cold caches between blocks make a
+block about 15 % dearer than in a hot loop). Figures are medians over the repeated windows;
+min and max are shown, and the machine's load (all cores, % of one core) over each window.
 
-Measured 2026-12-15 on the 2-core development machine (3 x 10 s windows), before (rig with its
-executor-driven stepping timer and rclpy message objects) and after (stepping thread against the
-pacer's deadline, CDR templates), interleaved in one session with the same model; the machine
-was saturated by other jobs (load average 9-12, 199.5 % of 200 % busy) except the first row:
+Why pairs: on this 2-core virtual machine the model alone swung between 315 and 620 blocks/s
+within a minute with nothing else running in it (other guests on the host), more than the
+effect measured; a kernel figure from another minute made the flat-out ratio a lottery.
 
-| rig CPU, % of a core      | RT, 1 subscriber | RT + recorder | of which not kernel (RT) |
-|---------------------------|------------------|---------------|--------------------------|
-| before (load ~1)          | 27.0             | 28.8          | 18.5                     |
-| before (saturated, x2)    | 20.1 / 19.1      | 22.2 / 19.2   | 10.7 / 10.0              |
-| after (saturated)         | 12.0             | 13.4          | 2.7                      |
-| after, + acceleration and faults topics (saturated) | 12.2 | 12.1 | 4.0            |
+Measured 2026-12-15 on the 2-core development machine (load average about 1), one session,
+`--repeats 3 --window 8 --pairs 10`; base = the rig before this work (executor-driven stepping
+timer, rclpy message objects), 2ee99e8 = stepping thread + CDR templates, publishing inline,
+HEAD = publishing on its own thread:
 
-Flat out (blocks per CPU second of the rig over the kernel's): before 0.44 (load ~1),
-0.66 / 0.64 (saturated); after 0.81 and 0.80 (saturated), 0.87 once the stepping thread
-yields only to a waiting callback (then 13.6 % / 13.9 % at real time, saturated). The
-wall-clock ratio and the 10x target need a core the other jobs leave free (kernel alone:
-1.6-1.8 ms CPU per 200-sample block, i.e. 11-12x real time on a whole core); saturated, the
-kernel alone reached only 125-515 blocks/s.
-Setpoint-to-block latency: 11-24 ms before and after.
+| figure                                   | base  | 2ee99e8 (x2)  | HEAD (x3)            |
+|------------------------------------------|-------|---------------|----------------------|
+| real time: rig CPU, % of a core          | 27.5  | 12.0 / 15.4   | 14.9 / 15.4 / 15.7   |
+| real time + recorder: rig CPU, %         | 27.1  | 17.1 / 16.6   | 15.0 / 15.6 / 16.7   |
+| flat out: blocks/s over the kernel (paired) | 0.68 | 0.93 / 0.92 | 0.93 / 0.85 / 1.04   |
+| flat out: real-time factor               | 7.1   | 11.0 / 9.6    | 10.8 / 9.6 / 10.3    |
+| flat out: model_time_share               | -     | 0.926 / 0.924 | 0.971 / 0.964 / 0.965 |
+| setpoint-to-block latency, ms            | 11.9  | 18.4 / 14.1   | 14.9 / 17.7 / 13.0   |
+
+Real time alone (`--modes rt --repeats 6 --window 10`, interleaved): HEAD 15.7 and 14.8 %,
+2ee99e8 17.8 and 17.2 %. Of HEAD's 15 %, the stepping thread is 12-12.5 % (the model 11-12 %:
+a block costs 2.2 ms of CPU in the rig at the real-time pace against 1.6-1.8 ms in a hot loop),
+the publishing thread 2.5 %, Fast DDS 0.4 %, the executor 0.1 %.
+
+Flat out at HEAD the stepping thread is 99.6 % busy and the publishing thread takes 13 % of
+the other core; the rig then uses more CPU in all (114 % against 101 %) for more blocks. The
+paired ratio still scatters by +-0.2 between pairs (host), so single runs miss or pass 0.9
+by luck; model_time_share (0.92 -> 0.97) is the steady figure of the change.
 """
+
 import argparse
 import json
 import math
@@ -277,6 +289,23 @@ def summary(name, values, unit, fmt='.1f'):
             f'max {v.max():{fmt}}, n = {len(v)})')
 
 
+def measure_kernel_paced(blocks=150):
+    """CPU seconds per block of the model alone called at the rig's real-time pace (one block
+    per 1 / BLOCK_RATE s, sleeping between): caches go cold between blocks, and a block costs
+    about 15 % more CPU than in a hot loop here, so this is the kernel's share at real time."""
+    measure_kernel(1, 0.1)   # the simulator exists
+    sim = _KERNEL_SIM[0]
+    cpu = []
+    next_due = time.monotonic()
+    for _ in range(blocks):
+        next_due += 1.0 / BLOCK_RATE
+        time.sleep(max(0.0, next_due - time.monotonic()))
+        c0 = time.thread_time()
+        sim.advance(BLOCK_SAMPLES)
+        cpu.append(time.thread_time() - c0)
+    return float(np.median(cpu))
+
+
 def kernel_while_paused(listener, window):
     """The kernel alone in this process while the rig is paused, then the rig resumed: a
     kernel figure taken next to each rig window, so a change in the host's speed (other
@@ -346,6 +375,7 @@ def main():
     if 'rt' in modes:
         rt, latency = run([], a.repeats, a.window, a.latency_count)
     kernel = measure_kernel(a.repeats, min(a.window, 5.0))
+    kernel_paced = measure_kernel_paced() if 'rt' in modes else None
     if 'recorder' in modes:
         rec, _ = run([], a.repeats, a.window, recorder=True)
     if 'fast' in modes:
@@ -362,7 +392,9 @@ def main():
         print(summary('real time: rig CPU (% of a core)', cpu_rt, '%'))
         print(summary('real time: achieved RTF', [w['rtf'] for w in rt], 'x', '.4f'))
         print(summary('real time: machine CPU (% of one core)', [w['machine'] for w in rt], '%'))
-        kernel_share = [w['blocks_per_s'] * kernel_cpu_per_block * 100 for w in rt]
+        kernel_share = [w['blocks_per_s'] * kernel_paced * 100 for w in rt]
+        print(f'{"kernel alone at the real-time pace: CPU per block":<44} {kernel_paced * 1e3:.3f} '
+              f'ms (in a hot loop {kernel_cpu_per_block * 1e3:.3f} ms)')
         print(summary('real time: of which kernel (% of a core)', kernel_share, '%'))
         print(summary('real time: of which the rest (% of a core)',
                       [c - k for c, k in zip(cpu_rt, kernel_share)], '%'))
@@ -416,7 +448,8 @@ def main():
     if a.json:
         with open(a.json, 'w') as f:
             json.dump({'load_average': load, 'real_time': rt, 'recorder': rec, 'fast': fast,
-                       'kernel': kernel, 'latency_s': latency}, f, indent=1)
+                       'kernel': kernel, 'kernel_paced_cpu_per_block': kernel_paced,
+                       'latency_s': latency}, f, indent=1)
     return 0
 
 
