@@ -133,15 +133,29 @@ def test_orbit_messages_are_the_probe_samples(rig, vibration):
     _, probe = rig
     probe.clear()
     topic = f'{T.ORBIT_NAMESPACE}/inner_disk'
-    probe.wait_for(lambda: probe.received.count(topic) >= 3, 30, 'orbit messages')
-    # An orbit whose samples this probe also holds: after its first block since the clear, and
-    # not the newest (its last block may still be on the way here).
-    first = stamp_ns(probe.received.get(T.DISPLACEMENT)[0][1])
-    orbit = next(m for _, m in reversed(probe.received.get(topic)[:-1]) if stamp_ns(m) >= first)
+
+    def orbit_after_first_block():
+        blocks = probe.received.get(T.DISPLACEMENT)
+        if not blocks:
+            return None
+        first = stamp_ns(blocks[0][1])
+        return next((m for _, m in probe.received.get(topic) if stamp_ns(m) >= first), None)
+
+    # An orbit that starts after this probe's first block since the clear; then wait until its
+    # last sample has arrived here too (on a loaded machine this probe can lag the vibration
+    # node by more than an orbit period: seen in a fresh-clone run).
+    probe.wait_for(lambda: orbit_after_first_block() is not None, 30, 'an orbit message')
+    orbit = orbit_after_first_block()
     start = stamp_ns(orbit)
     n = len(orbit.polygon.points)
     assert n == 500   # orbit_span_s 0.05 at 10 kHz
-    t, x = window_here(probe, start + (n - 1) * PERIOD_NS, n * PERIOD_NS)
+    end = start + (n - 1) * PERIOD_NS
+
+    def holds_the_end():
+        last = probe.received.get(T.DISPLACEMENT)[-1][1]
+        return stamp_ns(last) + (last.width - 1) * PERIOD_NS >= end
+    probe.wait_for(holds_the_end, 10, "the orbit's samples")
+    t, x = window_here(probe, end, n * PERIOD_NS)
     assert len(t) == n and round(t[0] * 1e9) == start
     got = np.array([[p.x, p.y] for p in orbit.polygon.points], dtype=np.float32)
     np.testing.assert_array_equal(got, x[:, :2].astype(np.float32))
