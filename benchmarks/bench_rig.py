@@ -363,6 +363,14 @@ def main():
     p.add_argument('--modes', default='rt,recorder,fast',
                    help='comma-separated subset of rt, recorder, fast (default: all three)')
     a = p.parse_args()
+    for name in ('repeats', 'pairs', 'latency_count'):
+        if getattr(a, name) < 1:
+            p.error(f'--{name.replace("_", "-")} must be at least 1, got {getattr(a, name)}')
+    for name in ('window', 'pair_window'):
+        if not 1.0 <= getattr(a, name) <= 3600.0:   # also refuses NaN
+            p.error(f'--{name.replace("_", "-")} must be 1 to 3600 s, got {getattr(a, name)}')
+    if a.rig_script and not os.path.isfile(a.rig_script):
+        p.error(f'--rig-script: no such file: {a.rig_script}')
     modes = set(a.modes.split(','))
     if not modes or not modes <= {'rt', 'recorder', 'fast'}:
         p.error(f'--modes: a comma-separated subset of rt, recorder, fast, got {a.modes!r}')
