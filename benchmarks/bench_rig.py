@@ -54,6 +54,7 @@ by luck; model_time_share (0.92 -> 0.97) is the steady figure of the change.
 """
 
 import argparse
+import functools
 import json
 import math
 import os
@@ -149,12 +150,12 @@ def ros_env():
 # Flat out, short windows alternate with the kernel alone (the rig paused): the host's speed
 # swung by up to 2x within a minute here (other virtual machines), which paired windows cancel.
 KERNEL_PAIR_S = 2.0
-RIG_SCRIPT = None   # --rig-script: another rig module to compare with (an A/B run)
+INSTALLED_RIG = (os.path.join(REPO, '.venv', 'bin', 'rig'),)
 
 
-def start_rig(*params):
-    args = ([sys.executable, RIG_SCRIPT] if RIG_SCRIPT else
-            [os.path.join(REPO, '.venv', 'bin', 'rig')]) + ['--ros-args']
+def start_rig(command, *params):
+    """`command`: the installed rig, or (python, another revision's rig.py) for an A/B run."""
+    args = list(command) + ['--ros-args']
     for p in params:
         args += ['-p', p]
     return subprocess.Popen(args, env=ros_env(), stdout=subprocess.DEVNULL,
@@ -256,17 +257,19 @@ def measure_latency(listener, count):
     return latencies
 
 
-_KERNEL_SIM = []
+@functools.lru_cache(maxsize=None)
+def kernel_sim():
+    """The model alone, S2 defaults, kernel compiled or loaded from the cache (once)."""
+    from dualrotor_ros.model import Simulator, load_parameters
+    sim = Simulator(load_parameters('S2'))
+    sim.advance(BLOCK_SAMPLES)
+    return sim
 
 
 def measure_kernel(repeats, window):
-    """The model alone, S2 defaults, BLOCK_SAMPLES per advance: [(blocks/s wall, CPU s per
-    block)] per window."""
-    if not _KERNEL_SIM:
-        from dualrotor_ros.model import Simulator, load_parameters
-        _KERNEL_SIM.append(Simulator(load_parameters('S2')))
-        _KERNEL_SIM[0].advance(BLOCK_SAMPLES)   # compile / load the cache
-    sim = _KERNEL_SIM[0]
+    """The model alone, BLOCK_SAMPLES per advance: [(blocks/s wall, CPU s per block)] per
+    window."""
+    sim = kernel_sim()
     out = []
     for _ in range(repeats):
         n, t0, c0 = 0, time.perf_counter(), time.thread_time()
@@ -293,8 +296,7 @@ def measure_kernel_paced(blocks=150):
     """CPU seconds per block of the model alone called at the rig's real-time pace (one block
     per 1 / BLOCK_RATE s, sleeping between): caches go cold between blocks, and a block costs
     about 15 % more CPU than in a hot loop here, so this is the kernel's share at real time."""
-    measure_kernel(1, 0.1)   # the simulator exists
-    sim = _KERNEL_SIM[0]
+    sim = kernel_sim()
     cpu = []
     next_due = time.monotonic()
     for _ in range(blocks):
@@ -318,12 +320,12 @@ def kernel_while_paused(listener, window):
     return figure
 
 
-def run(params, repeats, window, latency_count=0, recorder=False, joints=True,
+def run(rig_command, params, repeats, window, latency_count=0, recorder=False, joints=True,
         paired_kernel=False):
     """One rig and a listener of its own (displacement, and joint_states if `joints`); with
     `paired_kernel`, the kernel alone is measured before each window, the rig paused."""
     listener = Listener(joints)
-    rig = start_rig(*params)
+    rig = start_rig(rig_command, *params)
     workdir = tempfile.mkdtemp(prefix='bench_rig_')
     rec = None
     try:
@@ -374,22 +376,22 @@ def main():
     modes = set(a.modes.split(','))
     if not modes or not modes <= {'rt', 'recorder', 'fast'}:
         p.error(f'--modes: a comma-separated subset of rt, recorder, fast, got {a.modes!r}')
-    global RIG_SCRIPT
-    RIG_SCRIPT = a.rig_script and os.path.abspath(a.rig_script)
+    rig = ((sys.executable, os.path.abspath(a.rig_script)) if a.rig_script else
+           INSTALLED_RIG)
     rt = rec = fast = latency = []
     load = os.getloadavg()
     print(f'machine: {psutil.cpu_count()} cores, load average '
           f'{", ".join(f"{x:.2f}" for x in load)}', flush=True)
     if 'rt' in modes:
-        rt, latency = run([], a.repeats, a.window, a.latency_count)
+        rt, latency = run(rig, [], a.repeats, a.window, a.latency_count)
     kernel = measure_kernel(a.repeats, min(a.window, 5.0))
     kernel_paced = measure_kernel_paced() if 'rt' in modes else None
     if 'recorder' in modes:
-        rec, _ = run([], a.repeats, a.window, recorder=True)
+        rec, _ = run(rig, [], a.repeats, a.window, recorder=True)
     if 'fast' in modes:
         # A displacement subscriber only: joint_states (4 per block) would make this process
         # take a core's share from the rig on a 2-core machine and measure the listener.
-        fast, _ = run(['real_time_factor:=0.0'], a.pairs, a.pair_window,
+        fast, _ = run(rig, ['real_time_factor:=0.0'], a.pairs, a.pair_window,
                       joints=a.fast_joint_states, paired_kernel=True)
     kernel += measure_kernel(a.repeats, min(a.window, 5.0))
     kernel_bps = np.median([k[0] for k in kernel])

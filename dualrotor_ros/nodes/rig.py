@@ -260,11 +260,17 @@ class Rig(Node):
     def reset_counters(self):
         self.pacer.reset_counters()
         self.window_slips = 0
-        self.window_model_s = 0.0   # wall seconds in Simulator.advance since the last report
-        self.window_wall = time.monotonic()
-        self.window_sample = self.sim.sample_index
+        self.open_window(self.sim.sample_index)
         self.peak_load = np.zeros(4)
         self.last_warning = -math.inf
+
+    def open_window(self, sample=None, now=None):
+        """Start the diagnostics window (achieved rate, model_time_share) now; from `sample`
+        too if given, else the window keeps counting samples from where it did."""
+        self.window_wall = time.monotonic() if now is None else now
+        self.window_model_s = 0.0   # wall seconds in Simulator.advance since then
+        if sample is not None:
+            self.window_sample = sample
 
     def hold_for_subscribers(self):
         self.get_logger().info(f'wait_for_subscribers: holding at t = 0 until a subscriber to '
@@ -294,7 +300,7 @@ class Rig(Node):
                     block, self.first_block = self.first_block, None
                     self.publish_block(block if block is not None else self.advance())
                     self.pacer.anchor(self.sim.sample_index)
-                    self.window_wall, self.window_model_s = time.monotonic(), 0.0
+                    self.open_window()
                     wait = 0.0
                 else:
                     decision = self.pacer.next(self.sim.sample_index)
@@ -418,7 +424,7 @@ class Rig(Node):
                 # Resume from the same sample: no catch-up burst, no gap.
                 if self.pacer.anchored:
                     self.pacer.anchor(self.sim.sample_index)
-                self.window_wall, self.window_model_s = time.monotonic(), 0.0
+                self.open_window()
             self.paused = bool(request.data)
             t = self.sim.time
         self.wake.set()
@@ -446,8 +452,7 @@ class Rig(Node):
                     self.publish_clock = p.value
             if rtf is not None and rtf != self.rtf:
                 self.pacer.set_rate(float(rtf), self.sim.sample_index)
-                self.window_wall, self.window_sample = time.monotonic(), self.sim.sample_index
-                self.window_model_s = 0.0
+                self.open_window(self.sim.sample_index)
         self.wake.set()
         if model:
             self.publish_info()
@@ -478,8 +483,7 @@ class Rig(Node):
             # time, the model's share of the wall clock.
             model_share = (self.window_model_s / (now - self.window_wall)
                            if now > self.window_wall else 0.0)
-            self.window_wall, self.window_sample = now, self.sim.sample_index
-            self.window_model_s = 0.0
+            self.open_window(self.sim.sample_index, now)
             speeds, setpoints = self.sim.speeds, self.sim.setpoints
             peak, self.peak_load = self.peak_load, np.zeros(4)
             window_slips, self.window_slips = self.window_slips, pacer.slips
