@@ -9,7 +9,7 @@ How the hot path stays fast without changing the physics:
   never on arrays: numba reference-counts every array handed to a function, even an inlined one,
   and those atomic operations took 60 % of the time before this layout (perf);
 * the balls of a bearing follow ball 1 by a fixed rotation of 2 pi / N_b (no sin/cos per ball),
-  and d^1.5 is d sqrt(d);
+  with an even N_b ball j + N_b / 2 is ball j's direction negated, and d^1.5 is d sqrt(d);
 * the forcing angles' sin/cos are rotated by small-angle series from step to step and evaluated
   exactly once per output sample, which also keeps results independent of the block size;
 * every fault (race defects, rub contacts; docs/faults.md) sits behind a branch on its own
@@ -58,6 +58,24 @@ def roller_force(cb, d):
 
 
 @njit(cache=True, inline='always', fastmath=FAST)
+def ball_contact(d, c, s, cb, fx, fy, load):
+    """(fx, fy, load) plus a ball at deflection d along (c, s) if it touches (Hertz d^1.5)."""
+    if d > 0.0:
+        f = cb * d * math.sqrt(d)
+        return fx - f * c, fy - f * s, load + f
+    return fx, fy, load
+
+
+@njit(cache=True, inline='always', fastmath=FAST)
+def roller_contact(d, c, s, cb, fx, fy, load):
+    """``ball_contact`` for a roller (``roller_force``)."""
+    if d > 0.0:
+        f = roller_force(cb, d)
+        return fx - f * c, fy - f * s, load + f
+    return fx, fy, load
+
+
+@njit(cache=True, inline='always', fastmath=FAST)
 def bearing_force(dx, dy, cos0, sin0, bt):
     """Force on the inner-ring body of one bearing (docs/model.md §3) for Delta = (dx, dy).
 
@@ -67,7 +85,6 @@ def bearing_force(dx, dy, cos0, sin0, bt):
     nb = int(bt[0])
     cb = bt[1]
     gamma = bt[2]
-    expo = bt[3]
     cstep = bt[4]
     sstep = bt[5]
     fx = 0.0
@@ -75,23 +92,28 @@ def bearing_force(dx, dy, cos0, sin0, bt):
     load = 0.0
     c = cos0
     s = sin0
-    if expo == 1.5:             # ball bearing
-        for _ in range(nb):
-            d = dx * c + dy * s - gamma
-            if d > 0.0:
-                f = cb * d * math.sqrt(d)
-                fx -= f * c
-                fy -= f * s
-                load += f
+    # With an even count, ball j + N_b/2 sits opposite ball j, along (-c, -s) exactly: half
+    # the rotations, a chain in which each waits on the one before, do (0.79x the time of
+    # the S2 block, benchmarks/bench_kernel_ab.py). The four loops keep the branches out.
+    if bt[3] == 1.5 and nb % 2 == 0:
+        for _ in range(nb // 2):
+            p = dx * c + dy * s
+            fx, fy, load = ball_contact(p - gamma, c, s, cb, fx, fy, load)
+            fx, fy, load = ball_contact(-p - gamma, -c, -s, cb, fx, fy, load)
             c, s = c * cstep - s * sstep, s * cstep + c * sstep
-    else:                       # roller bearing (10/9)
+    elif bt[3] == 1.5:
         for _ in range(nb):
-            d = dx * c + dy * s - gamma
-            if d > 0.0:
-                f = roller_force(cb, d)
-                fx -= f * c
-                fy -= f * s
-                load += f
+            fx, fy, load = ball_contact(dx * c + dy * s - gamma, c, s, cb, fx, fy, load)
+            c, s = c * cstep - s * sstep, s * cstep + c * sstep
+    elif nb % 2 == 0:           # roller bearing (10/9)
+        for _ in range(nb // 2):
+            p = dx * c + dy * s
+            fx, fy, load = roller_contact(p - gamma, c, s, cb, fx, fy, load)
+            fx, fy, load = roller_contact(-p - gamma, -c, -s, cb, fx, fy, load)
+            c, s = c * cstep - s * sstep, s * cstep + c * sstep
+    else:
+        for _ in range(nb):
+            fx, fy, load = roller_contact(dx * c + dy * s - gamma, c, s, cb, fx, fy, load)
             c, s = c * cstep - s * sstep, s * cstep + c * sstep
     return fx, fy, load
 
@@ -124,7 +146,7 @@ def bearing_force_faults(dx, dy, cos0, sin0, bt, cage, ring_in, ring_out):
     nb = int(bt[0])
     cb = bt[1]
     gamma = bt[2]
-    expo = bt[3]
+    ball = bt[3] == 1.5
     cstep = bt[4]
     sstep = bt[5]
     spacing = bt[7]
@@ -141,14 +163,10 @@ def bearing_force_faults(dx, dy, cos0, sin0, bt, cage, ring_in, ring_out):
             d -= hi
         if j == jo:
             d -= ho
-        if d > 0.0:
-            if expo == 1.5:
-                f = cb * d * math.sqrt(d)
-            else:
-                f = roller_force(cb, d)
-            fx -= f * c
-            fy -= f * s
-            load += f
+        if ball:
+            fx, fy, load = ball_contact(d, c, s, cb, fx, fy, load)
+        else:
+            fx, fy, load = roller_contact(d, c, s, cb, fx, fy, load)
         c, s = c * cstep - s * sstep, s * cstep + c * sstep
     return fx, fy, load
 
