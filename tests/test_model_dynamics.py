@@ -104,6 +104,32 @@ def test_bearing_3_action_equals_reaction():
     assert Q[6] == pytest.approx(p['layout.l5'] * Q[1], rel=1e-12)
 
 
+@pytest.mark.parametrize('n_balls, exponent', [(8, 1.5), (9, 1.5), (10, 10 / 9), (7, 10 / 9),
+                                               (3, 1.5), (64, 1.5)])
+def test_bearing_forces_ball_by_ball_for_odd_and_even_counts(n_balls, exponent):
+    # The kernel pairs opposite balls when N_b is even; the reference takes every ball's
+    # own cos/sin (NumPy), so both the paired and the plain loop are checked against it.
+    over = {'gravity': 0.0, 'drive.inner_speed': 0.0, 'drive.outer_speed': 0.0}
+    for b in (1, 2, 3, 4):
+        over.update({f'bearing_{b}.n_balls': n_balls, f'bearing_{b}.contact_exponent': exponent,
+                     f'bearing_{b}.cage_phase': 0.1 * b})
+    p = load_parameters('S2', over)
+    ref = ReferenceModel(p)
+    rng = np.random.default_rng(n_balls)
+    angles = np.concatenate([[p['rotor_inner.eccentric_angle'],
+                              p['rotor_outer.eccentric_angle']], ref.cage_angles(0.0)])
+    for _ in range(20):
+        z = np.zeros(2 * N_DOF)
+        z[:N_DOF] = rng.normal(scale=4 * UM, size=N_DOF)
+        z[[2, 3, 6, 7]] *= 1e-2                       # tilts, rad: a few um at the bearings
+        Q, loads = np.zeros(N_DOF), np.zeros(4)
+        generalized_forces(z, np.cos(angles), np.sin(angles), 0.0, 0.0, 0.0, 0.0,
+                           p.scalar_vector(), p.bearing_table(), Q, loads)
+        expect = ref.forces(0.0, z[:N_DOF], z[N_DOF:])
+        assert np.max(np.abs(loads)) > 1.0            # balls do touch
+        assert np.max(np.abs(Q - expect)) < 1e-9 * np.max(np.abs(expect))
+
+
 def rotate_state(z, chi):
     c, s = math.cos(chi), math.sin(chi)
     out = z.copy()
