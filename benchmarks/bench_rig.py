@@ -51,6 +51,18 @@ Flat out at HEAD the stepping thread is 99.6 % busy and the publishing thread ta
 the other core; the rig then uses more CPU in all (114 % against 101 %) for more blocks. The
 paired ratio still scatters by +-0.2 between pairs (host), so single runs miss or pass 0.9
 by luck; model_time_share (0.92 -> 0.97) is the steady figure of the change.
+
+Later the same day, the kernel pairing opposite balls (0.79x the time per block,
+benchmarks/bench_kernel_ab.py), against e45f191 (the rig just before it, from a worktree):
+`--modes rt --repeats 6 --window 10` interleaved gave 13.7 and 14.5 % against 16.0 and 16.7 %
+(stepping thread 10.7 / 11.3 against 12.7 / 13.4 %); full runs gave real time 15.2 against
+15.2 % (the machine's own load in the new run's windows was 32.7 % against 19-26 % elsewhere),
+with the recorder 14.5 against 15.9 %, flat out 0.98 of the kernel alone, 14.0x, model_time_share
+0.96. Two more real-time runs of the new kernel: 14.5 and 14.1 %. Median of the five: 14.5 %.
+Tried and not adopted: publishing on the stepping thread when the next block is not due and
+plain sleeps instead of Event.wait (a sleep of one block costs about 90 us of CPU on this VM,
+an Event.wait 150 us, a wake-up of the publishing thread about 100 us): 14.1 and 13.5 %
+against 14.5 and 14.1 %, inside the noise, for a second publishing path.
 """
 
 import argparse
