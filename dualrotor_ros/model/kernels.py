@@ -92,9 +92,10 @@ def bearing_force(dx, dy, cos0, sin0, bt):
     load = 0.0
     c = cos0
     s = sin0
-    # With an even count, ball j + N_b/2 sits opposite ball j, along (-c, -s) exactly: half
-    # the rotations, a chain in which each waits on the one before, do (0.79x the time of
-    # the S2 block, benchmarks/bench_kernel_ab.py). The four loops keep the branches out.
+    # With an even count, ball j + N_b/2 sits opposite ball j, along (-c, -s) exactly, so
+    # half as many rotations do; they form a serial chain (each waits on the one before),
+    # which set the pace: the S2 block takes 0.79x the time (benchmarks/bench_kernel_ab.py).
+    # Four separate loops keep the law and the parity branches out of the loop bodies.
     if bt[3] == 1.5 and nb % 2 == 0:
         for _ in range(nb // 2):
             p = dx * c + dy * s
