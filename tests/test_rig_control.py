@@ -120,7 +120,10 @@ def test_clearance_change_on_the_running_rig_changes_the_response(live):
     try:
         probe.record(0.5)
         after = peak_to_peak(probe.record(1.0), 0)
-        assert after > 1.3 * before, (before, after)
+        # The model from a steady orbit gives 1.56-1.68x (264-285 um against 165-169 um); the
+        # live rig changes it just after a speed ramp, and gave 1.27-1.64x (227-283 um after
+        # 165-178 um). Unchanged windows differ by a few %: 1.2x tells a change from none.
+        assert after > 1.2 * before, (before, after)
         assert probe.rig_info()['parameters']['bearing_3.clearance'] == 50e-6
     finally:
         assert probe.set_parameters(bearing_3__clearance=1e-6)[0].successful
