@@ -65,7 +65,9 @@ def test_displacement_layout_contiguity_and_real_time(live):
     rtf = measured_rtf(blocks)
     assert abs(rtf - 1.0) <= 0.05 or reported_slipping(live.got), (
         f'achieved real-time factor {rtf:.4f} and no slip reported')
-    if abs(rtf - 1.0) <= 0.05:
+    if abs(rtf - 1.0) <= 0.05 and not reported_slipping(live.got):
+        # A stall that the rig reported as a slip (sim time gave up the backlog) leaves the
+        # slope at 1 with fewer blocks: a fresh-clone run on a starved host got 382 of 500.
         assert len(blocks) >= 0.95 * RECORD_S * 50
 
 
