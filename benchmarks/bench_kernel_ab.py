@@ -16,8 +16,8 @@ change meant to keep the physics must leave only rounding differences.
 Measured 2026-12-15 on the 2-core development machine, S2 (10000/12000 r/min, the rig's
 default), 40 rounds of 10 blocks of 200 samples, against e45f191 (each ball's direction
 rotated from the one before): pairs of opposite balls sharing one rotation (this tree) take
-0.79x the time (quartiles 0.78-0.80; 1.28 ms against 1.62 ms a block); the states agree to
-1e-16 m after 0.3 s. An A/A run (a revision against itself) gives 1.00 (0.99-1.01).
+0.79x the time (quartiles 0.78-0.80; 1.28 ms against 1.63 ms a block); the positions agree to
+1e-17 m after 8.3 s. An A/A run (one revision in two copies) gives 1.00 (0.99-1.01).
 Not adopted, measured the same way: quarter turns too (-s, c) for N_b % 4 == 0, 0.98x more
 for 28 lines; the small-angle series cached while the speed is steady, 1.03x (slower).
 """
@@ -45,13 +45,10 @@ CACHE = os.path.join(os.path.expanduser('~'), '.cache', 'dualrotor_ros', 'bench_
 WARMUP_S = 0.3     # s sim: time the steady orbit, not the start from rest
 
 
-def git(*args):
-    return subprocess.run(('git', '-C', REPO) + args, capture_output=True, text=True)
-
-
 def revision_model(rev):
     """The model package of revision `rev`, importable as a top-level package; its name."""
-    done = git('rev-parse', '--verify', '--quiet', f'{rev}^{{commit}}')
+    done = subprocess.run(('git', '-C', REPO, 'rev-parse', '--verify', '--quiet',
+                           f'{rev}^{{commit}}'), capture_output=True, text=True)
     if done.returncode != 0:
         raise SystemExit(f'bench_kernel_ab: --against {rev!r} is not a commit of this repository')
     sha = done.stdout.strip()
@@ -112,7 +109,6 @@ def run(rev, scenario, overrides, rounds, blocks, block_samples):
     diff = np.max(np.abs(sims['this tree'].z[:n] - other.z[:n]))
     print(f'positions after {WARMUP_S + rounds * blocks * block_samples * other.sample_period:g}'
           f' s sim: largest difference {diff:.3g} m')
-    return statistics.median(ratios)
 
 
 def key_value(text):
