@@ -76,8 +76,7 @@ def test_bad_setpoints_are_refused_and_the_setpoint_kept(live):
     settle_at(probe, target)
     for bad in (math.nan, math.inf, -1.0, 2500.0):
         probe.send_setpoint('inner', bad)
-    got = probe.record(1.0)
-    assert len(got.get(T.DISPLACEMENT)) >= 40
+    got = probe.record_blocks(40)
     _, w = speeds_from(got)
     assert np.all(w[:, 0] == target)
     warnings = [line for line in live.rig.output().splitlines()
@@ -155,9 +154,10 @@ def test_pause_and_resume_keep_the_stream_contiguous(live):
     status, values = rig_diagnostics(probe.received)[-1]
     assert values['paused'] == 'true', status.message
     assert probe.call(SetBool, 'pause', SetBool.Request(data=False)).success
-    time.sleep(1.0)
+    # A count, not a second of wall time: a starved host delivered 32 blocks in one (CI).
+    probe.wait_for(lambda: probe.received.count(T.DISPLACEMENT) > n_blocks + 40, 10.0,
+                   '40 blocks after the resume')
     blocks = probe.received.get(T.DISPLACEMENT)
-    assert len(blocks) > n_blocks + 40
     assert_contiguous(blocks, PERIOD_NS)
     waits = np.diff([t for t, _ in blocks])
     assert waits.max() > 1.0, 'no pause in the stream'

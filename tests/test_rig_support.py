@@ -182,6 +182,16 @@ class Probe:
         time.sleep(seconds)
         return self.received
 
+    def record_blocks(self, n_blocks, timeout=10.0):
+        """Clear, collect until `n_blocks` displacement blocks arrived, return what arrived.
+
+        For checks that need a number of blocks rather than a span of wall time: a starved
+        host delivered 32 blocks in a second that should hold 50."""
+        self.clear()
+        self.wait_for(lambda: self.received.count(T.DISPLACEMENT) >= n_blocks, timeout,
+                      f'{n_blocks} displacement blocks')
+        return self.received
+
     # -- rig control -----------------------------------------------------------------------
     def call(self, srv_type, name, request, timeout=10.0):
         with self.lock:
