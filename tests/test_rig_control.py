@@ -60,8 +60,11 @@ def test_drive_follows_a_setpoint_at_the_configured_acceleration(live):
     settle_at(probe, W0)
     probe.record(0.3)
     target = W0 + 40.0
+    probe.clear()
     probe.send_setpoint('inner', target)
-    got = probe.record(1.5)
+    # Until the drive is there, not for a span of wall time a starved host may stretch.
+    probe.wait_for(lambda: last_speed(probe, 0) == target, 10.0, f'the inner rotor at {target}')
+    got = probe.received
     assert_contiguous(got.get(T.DISPLACEMENT), PERIOD_NS)
     t, w = speeds_from(got)
     ramp = (w[:, 0] > W0 + 2.0) & (w[:, 0] < target - 2.0)

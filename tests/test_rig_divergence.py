@@ -54,9 +54,11 @@ def test_divergence_reported_and_reset(tmp_path):
         # ~/reset: t = 0 again, healthy, publishing.
         probe.clear()
         assert probe.call(Trigger, 'reset', Trigger.Request()).success
-        probe.wait_for(lambda: len(rig_diagnostics(probe.received)) >= 2, 5.0, 'diagnostics')
+        probe.wait_for(lambda: len(rig_diagnostics(probe.received)) >= 2
+                       and probe.received.count(T.DISPLACEMENT) > 40, 10.0,
+                       'diagnostics and 40 blocks')
         blocks = probe.received.get(T.DISPLACEMENT)
-        assert stamp_ns(blocks[0][1]) == 0 and len(blocks) > 40
+        assert stamp_ns(blocks[0][1]) == 0
         assert_contiguous(blocks, 100_000)
         status, values = rig_diagnostics(probe.received)[-1]
         assert status.level != DiagnosticStatus.ERROR and values['model'] == 'ok'
