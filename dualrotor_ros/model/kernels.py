@@ -48,7 +48,11 @@ ROLLER_POINT_FORCE = ROLLER_POINT_DEFLECTION ** (10.0 / 9.0)   # times C: the fo
 FAST = {'nsz', 'arcp', 'contract', 'reassoc'}
 
 
-@njit(cache=True, inline='always', fastmath=FAST)
+# The per-element laws are left to LLVM to inline (they are small, it does): inlined at numba's
+# IR level as well, the paired loops' 6 copies per bearing times 4 bearings times 4 RK4 stages
+# made a cold rig start take 6 min and 4 GB (both kernels now compile in 2 min 40 s), for no
+# speed (0.795x of e45f191's block either way, benchmarks/bench_kernel_ab.py).
+@njit(cache=True, fastmath=FAST)
 def roller_force(cb, d):
     """Contact force of one roller at deflection d > 0 (N)."""
     if d >= ROLLER_POINT_DEFLECTION:
@@ -57,7 +61,7 @@ def roller_force(cb, d):
     return cb * ROLLER_POINT_FORCE * x * (16.0 / 9.0 * math.sqrt(x) - 7.0 / 9.0 * x)
 
 
-@njit(cache=True, inline='always', fastmath=FAST)
+@njit(cache=True, fastmath=FAST)
 def ball_contact(d, c, s, cb, fx, fy, load):
     """(fx, fy, load) plus a ball at deflection d along (c, s) if it touches (Hertz d^1.5)."""
     if d > 0.0:
@@ -66,7 +70,7 @@ def ball_contact(d, c, s, cb, fx, fy, load):
     return fx, fy, load
 
 
-@njit(cache=True, inline='always', fastmath=FAST)
+@njit(cache=True, fastmath=FAST)
 def roller_contact(d, c, s, cb, fx, fy, load):
     """``ball_contact`` for a roller (``roller_force``)."""
     if d > 0.0:

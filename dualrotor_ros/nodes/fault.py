@@ -37,7 +37,8 @@ from dualrotor_ros import topics as T
 
 
 # The first defect or rub switches the rig to its fault kernel: loaded from numba's cache, or
-# compiled (15-90 s, longer on a loaded machine) while the rig neither steps nor answers.
+# compiled (minutes on a cold cache, longer on a loaded machine) while the rig neither steps
+# nor answers.
 ANSWER_TIMEOUT_S = 180.0
 
 

@@ -21,10 +21,15 @@
 5. At stop: `node.close()` if the node has one (errors in `errors` are one line, exit 1), then
    the executor thread ends, the executor and the node are destroyed, rclpy shut down.
 
+`say_if_slow(after_s, say)` is a context manager that calls `say()` once if its block is still
+running after `after_s` seconds: the rig's first start compiles the model's kernels and would
+otherwise sit silent for minutes.
+
 `name_native_thread()` gives the calling thread its Python name at the OS level too, so
 `top -H`, py-spy and the rig's benchmark can tell the executor, stepping and publishing threads
 apart (Python 3.11 names only its own thread objects).
 """
+import contextlib
 import ctypes
 import os
 import signal
@@ -56,6 +61,19 @@ def name_native_thread():
         _LIBC.prctl(_PR_SET_NAME, threading.current_thread().name.encode()[:15], 0, 0, 0)
     except (OSError, AttributeError):
         pass
+
+
+@contextlib.contextmanager
+def say_if_slow(after_s, say):
+    """Run the block; if it is still running after `after_s` seconds, call `say()` (once, from a
+    timer thread). A fast block says nothing."""
+    timer = threading.Timer(after_s, say)
+    timer.daemon = True
+    timer.start()
+    try:
+        yield
+    finally:
+        timer.cancel()
 
 
 class ArgumentError(ValueError):
