@@ -48,10 +48,11 @@ ROLLER_POINT_FORCE = ROLLER_POINT_DEFLECTION ** (10.0 / 9.0)   # times C: the fo
 FAST = {'nsz', 'arcp', 'contract', 'reassoc'}
 
 
-# The per-element laws are left to LLVM to inline (they are small, it does): inlined at numba's
-# IR level as well, the paired loops' 6 copies per bearing times 4 bearings times 4 RK4 stages
-# made a cold rig start take 6 min and 4 GB (both kernels now compile in 2 min 40 s), for no
-# speed (0.795x of e45f191's block either way, benchmarks/bench_kernel_ab.py).
+# The per-element laws are left to LLVM to inline (they are small, it does). Inlined at numba's
+# IR level as well, the paired loops' 6 copies per bearing, times 4 bearings, at every call of
+# the right-hand side, made a cold rig start take 6 min and 4 GB; both kernels now compile in
+# about 3 min (2:40 and 3:12 here), at the same speed (0.795x of e45f191's block,
+# benchmarks/bench_kernel_ab.py).
 @njit(cache=True, fastmath=FAST)
 def roller_force(cb, d):
     """Contact force of one roller at deflection d > 0 (N)."""

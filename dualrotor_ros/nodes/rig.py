@@ -172,7 +172,7 @@ class Rig(Node):
         self.sender = None
         self.window_model_s = 0.0
         self.outbox = queue.Queue(maxsize=OUTBOX_BLOCKS)   # (Block copy, publish /clock)
-        # Both kernels load (or compile: under 3 min for both on a 2-core VM) here, where Ctrl-C
+        # Both kernels load (or compile: about 3 min for both on a 2-core VM) here, where Ctrl-C
         # still ends the start, not on the stepping thread under the lock: a fault switched on
         # later must not stall the stream for a compile. The first block is published first.
         # A cache hit takes about 1 s, so 3 s of silence means a compile: say so, or a first
