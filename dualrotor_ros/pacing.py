@@ -8,6 +8,12 @@ sleeping); beyond `max_lag_s` it slips: it re-anchors at the current sample, sim
 behind wall time, and the slip is counted and reported. Samples are never dropped or repeated:
 the pacer only decides *when* the next block is computed, never which one.
 
+The accounting is exact: over any span without a pause, reset or rate change,
+`rtf * wall seconds == sim seconds stepped + slipped_s gained + behind_s gained`, where
+`slipped_s` is the sim time given up at slips and `behind_s(sample)` the sim time the stepping
+is behind its schedule now (0 to one block when keeping up, up to `max_lag_s * rtf` while
+catching up).
+
 A real-time factor of 0 runs flat out: every block is due at once.
 """
 import math
@@ -22,7 +28,7 @@ class Decision:
     wait_s: float          # > 0: sleep this long (or until woken), then ask again
     catching_up: bool      # the block after this one is due already (yield, don't sleep)
     late: bool = False     # this block was due more than one block period ago
-    slipped_s: float = 0.0  # > 0: the schedule was re-anchored, this much sim time lost
+    slipped_s: float = 0.0  # > 0: the schedule was re-anchored, this much sim time (s) lost
 
 
 class Pacer:
@@ -55,8 +61,8 @@ class Pacer:
     def reset_counters(self):
         self.late_blocks = 0
         self.slips = 0
-        self.slipped_s = 0.0
-        self.lag_s = 0.0
+        self.slipped_s = 0.0   # sim seconds given up at slips
+        self.lag_s = 0.0       # wall seconds the last block was computed after it was due
 
     @property
     def anchored(self):
@@ -80,6 +86,15 @@ class Pacer:
         if self.anchored:
             self.anchor(sample_index)
 
+    def behind_s(self, sample_index, now=None):
+        """Sim seconds between the schedule at `now` and sample_index (the next sample to
+        step): 0 to one block when keeping up, more while catching up; 0 unanchored or flat out."""
+        if not self.anchored or self.rtf == 0:
+            return 0.0
+        now = self.clock() if now is None else now
+        scheduled = (now - self.anchor_wall) * self.rtf + self.anchor_sample / self.sample_rate
+        return scheduled - sample_index / self.sample_rate
+
     def due(self, sample_index):
         """Wall time at which the block starting at sample_index is due (its end in sim time)."""
         if self.rtf == 0:
@@ -102,11 +117,12 @@ class Pacer:
         lag = now - due
         if lag > self.max_lag_s:
             # Give up on the backlog: this block is computed now and the next one a block
-            # period later.
+            # period later; the schedule moves on by `lag` wall seconds.
+            lost = lag * self.rtf
             self.slips += 1
-            self.slipped_s += lag
+            self.slipped_s += lost
             self.anchor(sample_index, now - self.block_wall_period)
-            return Decision(wait_s=0.0, catching_up=False, slipped_s=lag)
+            return Decision(wait_s=0.0, catching_up=False, slipped_s=lost)
         self.lag_s = lag
         late = lag > self.block_wall_period
         if late:

@@ -20,7 +20,7 @@ DOMAINS = {
     'test_rig_stream': (70,),
     'test_rig_control': (71,),
     'test_rig_divergence': (72,),
-    'test_rig_tools': (74,),
+    'test_rig_tools': (74, 150),                # DOMAIN, HOG_DOMAIN
     'test_rig_run': (75,),
     'bench_rig': (89,),
     'test_recorder_live_rig': (90,),

@@ -156,3 +156,35 @@ def test_bad_settings_are_refused_with_their_name(kwargs, message):
     with pytest.raises(ValueError, match='real_time_factor'):
         pacer.set_rate(math.nan, 0)
     assert pacer.rtf == 1.0
+
+
+@pytest.mark.parametrize('rtf', [1.0, 5.0, 100.0])
+def test_slip_accounting_adds_up_to_the_wall_clock(rtf):
+    # Blocks cost 1 ms, with a 0.3 s and a 1.2 s stall: rtf x wall time = sim time stepped +
+    # sim time slipped + sim time behind the schedule, at every decision; and when the loop is
+    # about to sleep it is at most one block behind (the block in hand).
+    clock = FakeClock(0.0)
+    pacer = Pacer(BLOCK, RATE, rtf, max_lag_s=0.5, clock=clock)
+    pacer.anchor(BLOCK)
+    sample, sleeps, slip_sum = BLOCK, 0, 0.0
+    for k in range(3000):
+        if k in (500, 1500):
+            clock.t += 0.3 if k == 500 else 1.2
+        d = pacer.next(sample)
+        lhs = rtf * clock.t
+        rhs = (sample - BLOCK) / RATE + pacer.slipped_s + pacer.behind_s(sample)
+        assert lhs == pytest.approx(rhs, abs=1e-9), k
+        slip_sum += d.slipped_s
+        if d.wait_s > 0:
+            assert -1e-12 <= pacer.behind_s(sample) <= PERIOD + 1e-12
+            sleeps += 1
+            clock.t += d.wait_s
+            continue
+        sample += BLOCK
+        clock.t += 0.001
+    assert pacer.slipped_s == pytest.approx(slip_sum)
+    if rtf == 1.0:
+        # Only the 1.2 s stall exceeds the 0.5 s backlog: it slips once, by the stall less
+        # what was left of the block period in hand when it hit (0 to 20 ms).
+        assert pacer.slips == 1 and 1.2 - PERIOD <= pacer.slipped_s <= 1.2 + 1e-9
+        assert sleeps > 0

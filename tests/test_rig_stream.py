@@ -3,7 +3,9 @@ tests of this module): contiguous displacement blocks for 10 s at real time, key
 of 2 pi / omega, /clock with the blocks, preview and joint states consistent with the blocks,
 diagnostics, rig_info; overload slips without losing samples; five times real time set on the
 running rig. Where the machine cannot give the rig the CPU it needs, the contract is that the
-rig says so (WARN, slips) and loses nothing; strict timing figures are benchmarks/bench_rig.py's."""
+rig loses nothing and accounts for every second: its diagnostics' slip time plus its sim time
+equal the wall time (asserted, test_rig_support.assert_pacing_account), and with no slip the rate
+is the target within 5 %; strict timing figures are benchmarks/bench_rig.py's."""
 import math
 from types import SimpleNamespace
 
@@ -11,8 +13,8 @@ import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
 
-from test_rig_support import (Probe, RigProcess, assert_contiguous, block_samples,
-                              rig_diagnostics, stamp_ns)
+from test_rig_support import (Probe, RigProcess, assert_contiguous, assert_pacing_account,
+                              block_samples, rig_diagnostics, stamp_ns)
 from dualrotor_ros import topics as T
 
 DOMAIN = 70
@@ -25,12 +27,6 @@ def measured_rtf(blocks):
     arrival = np.array([t for t, _ in blocks])
     sim = np.array([stamp_ns(m) for _, m in blocks]) * 1e-9
     return np.polyfit(arrival - arrival[0], sim - sim[0], 1)[0]
-
-
-def reported_slipping(received):
-    """The rig said it could not keep up (slipped or fell more than a block behind)."""
-    return any(s.level == DiagnosticStatus.WARN and 'cannot keep up' in s.message
-               for s, _ in rig_diagnostics(received))
 
 
 @pytest.fixture(scope='module')
@@ -62,13 +58,14 @@ def test_displacement_layout_contiguity_and_real_time(live):
     assert m.point_step == 8 * len(names) and m.header.frame_id == T.PROBE_FRAME
     assert live.samples.shape == (len(blocks) * 200, len(names))
     assert np.all(np.isfinite(live.samples)) and 1e-6 < np.ptp(live.samples[:, 0]) < 1e-3
-    rtf = measured_rtf(blocks)
-    assert abs(rtf - 1.0) <= 0.05 or reported_slipping(live.got), (
-        f'achieved real-time factor {rtf:.4f} and no slip reported')
-    if abs(rtf - 1.0) <= 0.05 and not reported_slipping(live.got):
-        # A stall that the rig reported as a slip (sim time gave up the backlog) leaves the
-        # slope at 1 with fewer blocks: a fresh-clone run on a starved host got 382 of 500.
+    sim_s, slipped_s, wall_s = assert_pacing_account(live.got, 1.0)
+    if slipped_s == 0:
+        rtf = measured_rtf(blocks)
+        assert abs(rtf - 1.0) <= 0.05, f'real-time factor {rtf:.4f} and no slip reported'
         assert len(blocks) >= 0.95 * RECORD_S * 50
+    # What the rig says it stepped is what arrived: contiguous blocks spanning its sim time
+    # (less the one or two blocks still on their way when the recording stopped).
+    assert (len(blocks) + 2) * 0.02 >= sim_s, (len(blocks), sim_s)
 
 
 def test_keyphasor_once_per_turn(live):
@@ -135,8 +132,10 @@ def test_diagnostics_at_1_hz(live):
         # At real time the model takes a few per cent of the wall clock (1.7 ms per 20 ms
         # block here), not most of it.
         assert 0 < float(values['model_time_share']) < 0.5, values['model_time_share']
-    achieved = [float(v['real_time_factor_achieved']) for _, v in diags[1:]]
-    assert abs(np.median(achieved) - 1.0) < 0.05 or reported_slipping(live.got), achieved
+    _, slipped_s, _ = assert_pacing_account(live.got, 1.0)
+    if slipped_s == 0:
+        achieved = [float(v['real_time_factor_achieved']) for _, v in diags[1:]]
+        assert abs(np.median(achieved) - 1.0) < 0.05, achieved
 
 
 def test_overload_slips_and_loses_no_sample(live):
@@ -144,8 +143,11 @@ def test_overload_slips_and_loses_no_sample(live):
     probe = live.probe
     assert probe.set_parameters(real_time_factor=100.0)[0].successful
     try:
+        probe.record(1.0)   # the report straddling the rate change is not on one schedule
         got = probe.record(3.0)
         assert_contiguous(got.get(T.DISPLACEMENT), live.period_ns)
+        # Each slip is accounted for: 100 x wall = sim + slipped + lag, to within one block.
+        assert assert_pacing_account(got, 100.0)[1] > 0
         status, values = rig_diagnostics(got)[-1]
         assert status.level == DiagnosticStatus.WARN and 'cannot keep up' in status.message
         assert int(values['slips']) > 0 and float(values['slipped_s']) > 0
@@ -159,8 +161,8 @@ def test_overload_slips_and_loses_no_sample(live):
 
 
 def test_five_times_real_time_on_the_running_rig(live):
-    # RTF 5 needs most of a core: the rig reaches it or says it slips, and loses nothing
-    # either way (bench_rig.py measures how fast it goes).
+    # RTF 5 needs most of a core: the rig reaches it, or its slip time is exactly the
+    # shortfall; it loses nothing either way (bench_rig.py measures how fast it goes).
     probe = live.probe
     probe.keep_only(T.DISPLACEMENT, T.DIAGNOSTICS)
     result = probe.set_parameters(real_time_factor=5.0)
@@ -170,10 +172,10 @@ def test_five_times_real_time_on_the_running_rig(live):
         fast = probe.record(RECORD_S)
         blocks = fast.get(T.DISPLACEMENT)
         assert_contiguous(blocks, live.period_ns)
-        rtf = measured_rtf(blocks)
-        assert rtf > 1.5, f'real-time factor {rtf:.2f} at a target of 5'
-        assert abs(rtf - 5.0) <= 0.25 or reported_slipping(fast), (
-            f'achieved real-time factor {rtf:.3f}, not 5, and no slip reported')
+        sim_s, slipped_s, wall_s = assert_pacing_account(fast, 5.0)
+        if slipped_s == 0:
+            rtf = measured_rtf(blocks)
+            assert abs(rtf - 5.0) <= 0.25, f'real-time factor {rtf:.3f} and no slip reported'
         target = [v['real_time_factor_target'] for _, v in rig_diagnostics(fast)]
         assert target and set(target) == {'5'}
     finally:

@@ -10,7 +10,7 @@ import time
 import numpy as np
 import rclpy
 import yaml
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.srv import SetParameters
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -18,7 +18,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState, PointCloud2, TimeReference
-from std_msgs.msg import Float64, String
+from std_msgs.msg import Float64, Float64MultiArray, String
 
 from bagtools import REPO, ros_env, script
 from dualrotor_ros import topics as T
@@ -128,6 +128,8 @@ class Probe:
             T.RIG_INFO, m), QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self.setpoint = {r: self.node.create_publisher(Float64, T.SPEED_SETPOINT[r], 10)
                          for r in T.ROTORS}
+        self.ramp = {r: self.node.create_publisher(Float64MultiArray, T.SPEED_RAMP[r], 10)
+                     for r in T.ROTORS}
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         # rclpy entities must not be destroyed while the executor waits on them in another
@@ -170,7 +172,8 @@ class Probe:
             if rig.proc.poll() is not None:
                 raise AssertionError(f'rig exited early:\n{rig.output()}')
             return (self.received.count(T.DISPLACEMENT) > 0
-                    and all(p.get_subscription_count() > 0 for p in self.setpoint.values()))
+                    and all(p.get_subscription_count() > 0
+                            for p in (*self.setpoint.values(), *self.ramp.values())))
         self.wait_for(started, STARTUP_TIMEOUT_S, 'the first displacement block')
 
     def clear(self):
@@ -214,6 +217,10 @@ class Probe:
 
     def send_setpoint(self, rotor, omega):
         self.setpoint[rotor].publish(Float64(data=float(omega)))
+
+    def send_ramp(self, rotor, *values):
+        """A ramp request: data = [target rad/s, rate rad/s^2] (or anything, to be refused)."""
+        self.ramp[rotor].publish(Float64MultiArray(data=[float(v) for v in values]))
 
     def rig_info(self):
         self.wait_for(lambda: self.received.count(T.RIG_INFO) > 0, 10.0, 'rig_info')
@@ -259,3 +266,49 @@ def speeds_from(received):
     js = received.get(T.JOINT_STATES)
     return (np.array([stamp_ns(m) for _, m in js]) * 1e-9,
             np.array([list(m.velocity) for _, m in js]))
+
+
+def timed_rig_diagnostics(received):
+    """(arrival s here, status, values) of the rig's diagnostics."""
+    return [(t, *diagnostic_values(m)) for t, m in received.get(T.DIAGNOSTICS)
+            if m.status and m.status[0].name.endswith('/rig')]
+
+
+BLOCK_S = 0.02   # sim seconds per block at the default 10 kHz / 200 samples
+
+
+def assert_pacing_account(received, rtf, block_s=BLOCK_S):
+    """The rig's real-time account, asserted rather than trusted, over the diagnostics in
+    `received` (a span without pause, reset or rate change at target `rtf`):
+
+    * between any two reports, rtf x wall time = sim time stepped + sim time slipped + the
+      change in how far it is behind its schedule, to within one block; the wall time is the
+      rig's clock, which must run at the rate of this process's (arrival times, 2 %);
+    * the slip count grows exactly when the slipped time does, and a report says 'cannot keep
+      up' exactly when it slipped since the last one or is more than a block behind.
+
+    Returns (sim s, slipped s, wall s) over the whole span, for the caller's rate checks."""
+    diags = timed_rig_diagnostics(received)
+    assert len(diags) >= 3, f'{len(diags)} diagnostics in the window'
+    rows = []
+    for arrival, status, v in diags:
+        assert v['paused'] == 'false' and v['model'] == 'ok', status.message
+        assert float(v['real_time_factor_target']) == rtf, v['real_time_factor_target']
+        rows.append((arrival, float(v['wall_time_s']), float(v['sim_time_s']),
+                     float(v['slipped_s']), float(v['lag_s']), int(v['slips']), status))
+    for a, b in zip(rows, rows[1:]):
+        d_wall, d_sim, d_slip, d_lag = (b[i] - a[i] for i in (1, 2, 3, 4))
+        assert d_wall > 0 and d_sim >= 0 and d_slip >= 0 and b[4] >= -1e-6
+        error = rtf * d_wall - (d_sim + d_slip + d_lag)
+        assert abs(error) <= block_s, (
+            f'{rtf:g} x {d_wall:.6f} s wall != {d_sim:.6f} s sim + {d_slip:.6f} s slipped + '
+            f'{d_lag:.6f} s lag (off by {error:.6f} s)')
+        assert (b[5] > a[5]) == (d_slip > 0), (a[5], b[5], d_slip)
+        warned = b[6].level == DiagnosticStatus.WARN and 'cannot keep up' in b[6].message
+        assert warned == (b[5] > a[5] or b[4] > block_s), (b[6].message, b[4], a[5], b[5])
+    arrival = np.array([r[0] for r in rows])
+    wall = np.array([r[1] for r in rows])
+    pace = np.polyfit(wall - wall[0], arrival - arrival[0], 1)[0]
+    assert abs(pace - 1.0) < 0.02, f'the rig clock runs at {pace:.4f} of ours'
+    first, last = rows[0], rows[-1]
+    return last[2] - first[2], last[3] - first[3], last[1] - first[1]

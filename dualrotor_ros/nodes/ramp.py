@@ -11,11 +11,19 @@ is a YAML list of steps, run in order:
     - {dwell_s: 10}                                        # hold every setpoint
     - {rotor: outer, to_rpm: 3600, rate_rpm_per_s: 240}
 
-Timing follows the rig's clock (/clock), so a rig running faster or slower than real time gets
-the ramp rate in its own seconds; between two /clock messages (50 per sim second, late on a
-loaded machine) the rig's time is extrapolated at the rate the recent ones advanced, so the
-setpoints do not move in steps of a stale clock. --wall-clock times the ramp by the wall clock.
-Setpoints go out at --publish-rate Hz (reliable) and the command waits for the rig to subscribe.
+The rig runs each ramp itself: the tool sends one ramp request (inner/speed_ramp or
+outer/speed_ramp, std_msgs/Float64MultiArray [target rad/s, rate rad/s^2]) and the model steps
+the drive along it on the sim clock, so the slope is the asked rate in the rig's seconds
+exactly, whatever the host's load, DDS latency or the real-time factor. The tool then waits
+until joint_states shows the target. A dwell is timed on the rig's clock (/clock) from the sim
+instant the ramp before it ended (worked out from joint_states); the next ramp starts when its
+request reaches the rig, typically within a block. With from_rpm the rotor first goes there at
+drive.max_acceleration. A rate above the rig's drive.max_acceleration, a speed above
+drive.max_speed or an outer ramp while drive.speed_ratio > 0 is refused before anything is sent
+(the limits come from rig_info). A ramp request holds until the next plain setpoint.
+
+--wall-clock instead streams setpoints at --publish-rate Hz, timed by the wall clock (a rig at
+real time then follows the rate only as well as the host keeps it in real time).
 """
 # First, before rclpy and numpy: a quiet Ctrl-C while the imports run (launch_guard.py).
 from dualrotor_ros.nodes import launch_guard  # noqa: F401
@@ -25,11 +33,13 @@ import sys
 import time
 
 import rclpy
+import yaml
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, Float64MultiArray, String
 
 from dualrotor_ros import topics as T
 from dualrotor_ros.cliargs import (YamlFileError, existing_file, float_in_range, load_yaml_file,
@@ -88,40 +98,17 @@ def ramp_value(from_rpm, to_rpm, rate_rpm_per_s, elapsed_s):
     return max(to_rpm, from_rpm - step)
 
 
-class RigClock:
-    """The rig's sim time seen from here: the last /clock value plus the wall time since it
-    arrived times the rate at which the messages of the last `window_s` advanced (0 for a
-    paused rig), at most `horizon_s` of wall time ahead. Never runs backwards, except when the
-    rig's clock itself goes back (a reset)."""
+class RigError(RuntimeError):
+    """The rig refuses or loses the ramp (one line, exit 1)."""
 
-    def __init__(self, window_s=1.0, horizon_s=0.25):
-        self.window_s = window_s
-        self.horizon_s = horizon_s
-        self.history = []    # (wall s, sim s)
-        self.last = None
 
-    def update(self, sim_s, wall_s):
-        if self.history and sim_s < self.history[-1][1]:
-            self.history, self.last = [], None    # the rig was reset
-        self.history.append((wall_s, sim_s))
-        while wall_s - self.history[0][0] > self.window_s:
-            self.history.pop(0)
+def ramp_end_time(t0, w0, t1, target, rate):
+    """Sim instant a linear ramp at `rate` reached `target`, from the last speed before it
+    (w0 at t0) and the first sample at the target (t1): within [t0, t1]."""
+    return min(max(t0 + abs(target - w0) / rate, t0), t1)
 
-    def rate(self):
-        (w0, s0), (w1, s1) = self.history[0], self.history[-1]
-        return (s1 - s0) / (w1 - w0) if w1 > w0 else 0.0
 
-    def now(self, wall_s):
-        """Sim time at wall_s, or None before the first /clock."""
-        if not self.history:
-            return None
-        wall_last, sim_last = self.history[-1]
-        ahead = min(max(wall_s - wall_last, 0.0), self.horizon_s)
-        t = sim_last + self.rate() * ahead
-        if self.last is not None:
-            t = max(t, self.last)
-        self.last = t
-        return t
+RESEND_S = 1.0   # a ramp request goes again (idempotent) until the rotor is there
 
 
 class Ramp(Node):
@@ -131,27 +118,37 @@ class Ramp(Node):
         self.steps = steps
         self.period = 1.0 / publish_rate
         self.wall_clock = wall_clock
-        self.rig_clock = RigClock()
         self.pubs = {r: self.create_publisher(Float64, T.SPEED_SETPOINT[r], 10)
                      for r in T.ROTORS}
+        self.ramp_pubs = {r: self.create_publisher(Float64MultiArray, T.SPEED_RAMP[r], 10)
+                          for r in T.ROTORS}
         self.speeds_rpm = None
-        self.create_subscription(JointState, T.JOINT_STATES, self.on_joints, 10)
-        if not wall_clock:
-            self.create_subscription(Clock, T.CLOCK, self.on_clock, 10)
+        self.joints = []          # (sim s, |speed| rad/s per rotor) since the last clear
+        self.clock_s = None       # the rig's sim time, latest /clock
+        self.reset_seen = False
+        self.limits = None        # rig_info parameters
+        self.create_subscription(JointState, T.JOINT_STATES, self.on_joints, 100)
+        self.create_subscription(Clock, T.CLOCK, self.on_clock, 10)
+        self.create_subscription(String, T.RIG_INFO, self.on_info, QoSProfile(
+            depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+            reliability=ReliabilityPolicy.RELIABLE))
 
     def on_joints(self, msg):
-        self.speeds_rpm = [w * RPM_PER_RAD_S for w in msg.velocity]
+        self.speeds_rpm = [abs(w) * RPM_PER_RAD_S for w in msg.velocity]
+        stamp = T.stamp_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec) * 1e-9
+        self.joints.append((stamp, [abs(w) for w in msg.velocity]))
 
     def on_clock(self, msg):
-        self.rig_clock.update(T.stamp_to_ns(msg.clock.sec, msg.clock.nanosec) * 1e-9,
-                              time.monotonic())
+        t = T.stamp_to_ns(msg.clock.sec, msg.clock.nanosec) * 1e-9
+        if self.clock_s is not None and t < self.clock_s:
+            self.reset_seen = True
+        self.clock_s = t
 
-    def now(self):
-        """Seconds on the clock the ramp is timed by (the rig's, or the wall clock)."""
-        if self.wall_clock:
-            return time.monotonic()
-        t = self.rig_clock.now(time.monotonic())
-        return 0.0 if t is None else t
+    def on_info(self, msg):
+        try:
+            self.limits = yaml.safe_load(msg.data)['parameters']
+        except (yaml.YAMLError, KeyError, TypeError):
+            pass
 
     def spin_for(self, seconds):
         end = time.monotonic() + seconds
@@ -159,43 +156,126 @@ class Ramp(Node):
             rclpy.spin_once(self, timeout_sec=max(0.0, end - time.monotonic()))
 
     def wait_for_rig(self, timeout):
-        """Until the rig subscribes to the setpoints, its speeds and (sim) clock are known."""
+        """Until the rig subscribes to our topics and its speeds, clock and limits are known."""
+        pubs = self.pubs if self.wall_clock else self.ramp_pubs
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             rclpy.spin_once(self, timeout_sec=0.05)
-            if (all(p.get_subscription_count() > 0 for p in self.pubs.values())
-                    and self.speeds_rpm is not None and (self.wall_clock or self.now() > 0)):
+            if (all(p.get_subscription_count() > 0 for p in pubs.values())
+                    and all(p.get_subscription_count() > 0 for p in self.pubs.values())
+                    and self.speeds_rpm is not None and self.clock_s is not None
+                    and (self.wall_clock or self.limits is not None)):
                 return True
         return False
+
+    def check_limits(self):
+        """Every step against the rig's drive limits, before anything is sent."""
+        top = self.limits['drive.max_speed'] * RPM_PER_RAD_S
+        accel = self.limits['drive.max_acceleration'] * RPM_PER_RAD_S
+        for i, step in enumerate(self.steps):
+            if 'dwell_s' in step:
+                continue
+            for key in ('from_rpm', 'to_rpm'):
+                if step[key] is not None and step[key] > top:
+                    raise RigError(f'step {i + 1}: {key} {step[key]:g} r/min is above the rig\'s '
+                                   f'drive.max_speed ({top:.6g} r/min)')
+            if step['rate_rpm_per_s'] > accel:
+                raise RigError(f"step {i + 1}: rate {step['rate_rpm_per_s']:g} r/min/s is above "
+                               f"the rig's drive.max_acceleration ({accel:.6g} r/min/s)")
+            if step['rotor'] == 'outer' and self.limits['drive.speed_ratio'] > 0:
+                raise RigError(f'step {i + 1}: the outer rotor follows the inner one '
+                               f"(drive.speed_ratio = {self.limits['drive.speed_ratio']:g})")
 
     def publish(self, rotor, rpm):
         self.pubs[rotor].publish(Float64(data=rpm * RAD_S_PER_RPM))
 
     def run(self):
+        if not self.wall_clock:
+            self.check_limits()
+        end_s = None    # rig time the last ramp ended (a dwell counts from there)
         for step in self.steps:
             if 'dwell_s' in step:
                 self.get_logger().info(f"dwell {step['dwell_s']:g} s")
-                self.hold(step['dwell_s'])
+                end_s = self.hold(step['dwell_s'], end_s)
+            elif self.wall_clock:
+                self.stream_ramp(step)
             else:
-                self.run_ramp(step)
+                end_s = self.rig_ramp(step)
 
-    def hold(self, seconds):
-        start = self.now()
-        while self.now() - start < seconds:
+    # -- on the rig's clock (the rig runs the ramp) ----------------------------------------
+    def rig_time(self):
+        if self.reset_seen:
+            raise RigError('the rig was reset (its clock went back) during the profile')
+        return self.clock_s
+
+    def hold(self, seconds, since=None):
+        """Until `seconds` past `since` (default: now) on the rig's clock (or the wall clock)."""
+        if self.wall_clock:
+            self.spin_for(seconds)
+            return None
+        start = self.rig_time() if since is None else since
+        while self.rig_time() < start + seconds:
             self.spin_for(self.period)
+        return start + seconds
 
-    def run_ramp(self, step):
+    def go_to(self, rotor, target, rate=None):
+        """Send a setpoint (rate None: the rig's drive limit) or a ramp request and wait until
+        joint_states shows the rotor at the target; returns the sim time it got there."""
+        r = T.ROTORS.index(rotor)
+        self.joints = []
+        sent = -math.inf
+        last_report = time.monotonic()
+        while True:
+            if time.monotonic() - sent >= RESEND_S:
+                sent = time.monotonic()
+                if rate is None:
+                    self.pubs[rotor].publish(Float64(data=target))
+                else:
+                    self.ramp_pubs[rotor].publish(Float64MultiArray(data=[target, rate]))
+            self.spin_for(self.period)
+            self.rig_time()
+            there = [k for k, (_, w) in enumerate(self.joints)
+                     if math.isclose(w[r], target, rel_tol=1e-12, abs_tol=1e-12)]
+            if there:
+                k = there[0]
+                t1 = self.joints[k][0]
+                if k == 0 or rate is None:
+                    return t1
+                t0, w0 = self.joints[k - 1][0], self.joints[k - 1][1][r]
+                return ramp_end_time(t0, w0, t1, target, rate)
+            if time.monotonic() - last_report >= 1.0 and self.speeds_rpm is not None:
+                last_report = time.monotonic()
+                print(f'{rotor} speed {self.speeds_rpm[r]:8.1f} r/min -> '
+                      f'{target * RPM_PER_RAD_S:.1f} r/min', flush=True)
+            if len(self.joints) > 1000:
+                self.joints = self.joints[-2:]
+
+    def rig_ramp(self, step):
+        rotor = step['rotor']
+        if step['from_rpm'] is not None:
+            self.get_logger().info(f"{rotor}: to {step['from_rpm']:.0f} r/min first")
+            self.go_to(rotor, step['from_rpm'] * RAD_S_PER_RPM)
+        start_rpm = self.speeds_rpm[T.ROTORS.index(rotor)]
+        to_rpm, rate = step['to_rpm'], step['rate_rpm_per_s']
+        self.get_logger().info(f'{rotor}: {start_rpm:.0f} -> {to_rpm:.0f} r/min at '
+                               f'{rate:g} r/min/s ({abs(to_rpm - start_rpm) / rate:.1f} s of '
+                               f'rig time, run by the rig)')
+        return self.go_to(rotor, to_rpm * RAD_S_PER_RPM, rate * RAD_S_PER_RPM)
+
+    # -- on the wall clock (setpoints streamed from here) ----------------------------------
+    def stream_ramp(self, step):
         rotor = step['rotor']
         start_rpm = step['from_rpm']
         if start_rpm is None:
             start_rpm = self.speeds_rpm[T.ROTORS.index(rotor)]
         to_rpm, rate = step['to_rpm'], step['rate_rpm_per_s']
         self.get_logger().info(f'{rotor}: {start_rpm:.0f} -> {to_rpm:.0f} r/min at '
-                               f'{rate:g} r/min/s ({abs(to_rpm - start_rpm) / rate:.1f} s)')
-        start = self.now()
+                               f'{rate:g} r/min/s ({abs(to_rpm - start_rpm) / rate:.1f} s, '
+                               f'wall clock)')
+        start = time.monotonic()
         last_report = -math.inf
         while True:
-            rpm = ramp_value(start_rpm, to_rpm, rate, self.now() - start)
+            rpm = ramp_value(start_rpm, to_rpm, rate, time.monotonic() - start)
             self.publish(rotor, rpm)
             if rpm == to_rpm:
                 break
@@ -227,9 +307,11 @@ def build_parser():
     p.add_argument('--profile', type=existing_file,
                    help='YAML list of ramp and dwell steps (instead of --to-rpm)')
     p.add_argument('--publish-rate', type=positive_float(MAX_PUBLISH_RATE_HZ, unit='Hz'),
-                   default=50.0, help='setpoints per second')
+                   default=50.0, help='setpoints per second with --wall-clock; how often the '
+                                      'tool looks at the rig otherwise')
     p.add_argument('--wall-clock', action='store_true',
-                   help='time the ramp by the wall clock instead of the rig clock (/clock)')
+                   help='stream setpoints timed by the wall clock instead of having the rig run '
+                        'the ramp on its own clock')
     p.add_argument('--timeout', type=positive_float(MAX_TIMEOUT_S, unit='s'), default=30.0,
                    help='wait for the rig, s')
     return p
@@ -276,14 +358,17 @@ def main(args=None):
         rclpy.init(args=argv)
         node = Ramp(steps, a.publish_rate, a.wall_clock)
         if not node.wait_for_rig(a.timeout):
-            print(f'ramp: error: no rig (setpoint subscribers, joint_states'
-                  f'{"" if a.wall_clock else ", /clock"}) within {a.timeout:g} s',
+            print(f'ramp: error: no rig (setpoint and ramp subscribers, joint_states, /clock'
+                  f'{"" if a.wall_clock else ", rig_info"}) within {a.timeout:g} s',
                   file=sys.stderr)
             return 1
         node.run()
         node.spin_for(0.5)   # let the last reliable setpoints reach the rig
         node.get_logger().info('ramp done')
         return 0
+    except RigError as exc:
+        print(f'ramp: error: {exc}', file=sys.stderr)
+        return 1
     except (KeyboardInterrupt, ExternalShutdownException):
         return 130
     finally:

@@ -17,17 +17,29 @@ Publishes (relative names, SI units, REP 103):
                         sensor_msgs/TimeReference, one per turn, stamp = interpolated instant
   joint_states          sensor_msgs/JointState inner_rotor/outer_rotor: angle rad, speed rad/s
   /clock                rosgraph_msgs/Clock after each block (when `publish_clock`)
-  diagnostics           diagnostic_msgs/DiagnosticArray at 1 Hz: achieved real-time factor, lag,
-                        late blocks, slips, model health, model_time_share (wall-clock share
-                        the stepping thread spent in the model; flat out, 1 is the kernel's
-                        ceiling), peak contact loads, speeds, setpoints
+  diagnostics           diagnostic_msgs/DiagnosticArray at 1 Hz: achieved real-time factor,
+                        the pacing account (wall_time_s: the rig's monotonic clock; sim_time_s;
+                        slipped_s: sim seconds given up at slips since the start or reset;
+                        lag_s: sim seconds behind the schedule now, 0 to one block when keeping
+                        up), so that rtf x wall = sim + slipped + lag over any span without a
+                        pause, reset or rate change; late blocks, slips, model health,
+                        model_time_share (wall-clock share the stepping thread spent in the
+                        model; flat out, 1 is the kernel's ceiling), peak contact loads, speeds,
+                        setpoints and each rotor's acceleration in force
   rig_info              std_msgs/String (YAML, transient local): sample rate, probes, parameters;
                         republished whenever a parameter changes
   faults                std_msgs/String (YAML, transient local): the ground truth of the fault and
                         instrument state (dualrotor_ros/faults.py FaultLog), at start-up and after
                         every runtime change of a fault/instrument parameter, each change with
                         the sim time it took effect (the start of the next block)
-Subscribes: inner/speed_setpoint, outer/speed_setpoint (std_msgs/Float64, rad/s).
+Subscribes: inner/speed_setpoint, outer/speed_setpoint (std_msgs/Float64, rad/s): the target,
+            approached at drive.max_acceleration.
+            inner/speed_ramp, outer/speed_ramp (std_msgs/Float64MultiArray, data = [target
+            rad/s, rate rad/s^2]): a linear ramp to the target at that rate, stepped by the
+            model on the sim clock (from the next block on), so it is exact whatever the host
+            or DDS do; the rate holds until the next plain setpoint. Refused with a warning: not
+            two values, a target outside [0, drive.max_speed], a rate outside
+            (0, drive.max_acceleration].
 Services: ~/reset (std_srvs/Trigger: t = 0, configured initial state, also after a divergence),
           ~/pause (std_srvs/SetBool: true pauses, false resumes; the sample stream stays
           contiguous).
@@ -69,7 +81,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState, PointCloud2, TimeReference
-from std_msgs.msg import Float64, String
+from std_msgs.msg import Float64, Float64MultiArray, String
 from std_srvs.srv import SetBool, Trigger
 
 from dualrotor_ros import streams as S
@@ -168,6 +180,7 @@ class Rig(Node):
         self.paused = False
         self.stopping = False
         self.diverged = None
+        self.ramp_rates = [None, None]   # per rotor: rad/s^2 of a ramp request in force
         self.stepper = None
         self.sender = None
         self.window_model_s = 0.0
@@ -220,6 +233,8 @@ class Rig(Node):
         for rotor in T.ROTORS:
             self.create_subscription(Float64, T.SPEED_SETPOINT[rotor],
                                      lambda msg, r=rotor: self.on_setpoint(r, msg), 10)
+            self.create_subscription(Float64MultiArray, T.SPEED_RAMP[rotor],
+                                     lambda msg, r=rotor: self.on_ramp(r, msg), 10)
         self.create_service(Trigger, '~/reset', self.on_reset)
         self.create_service(SetBool, '~/pause', self.on_pause)
         steady = Clock(clock_type=ClockType.STEADY_TIME)   # wall time, whatever use_sim_time
@@ -401,15 +416,56 @@ class Rig(Node):
     def on_setpoint(self, rotor, msg):
         with self.control():
             try:
-                self.sim.set_speed_setpoint(rotor, msg.data)
+                # Back to the drive's limit after a ramp request.
+                self.sim.set_speed_setpoint(rotor, msg.data,
+                                            accel=self.sim.params['drive.max_acceleration'])
+                self.ramp_rates[T.ROTORS.index(rotor)] = None
             except ParameterError as exc:
                 w = self.sim.setpoints[T.ROTORS.index(rotor)]
                 self.get_logger().warn(f'{exc}; keeping {w:.6g} rad/s')
+
+    def on_ramp(self, rotor, msg):
+        r = T.ROTORS.index(rotor)
+        with self.control():
+            w = self.sim.setpoints[r]
+            try:
+                values = list(msg.data)
+                if len(values) != 2:
+                    raise ParameterError(f'{T.SPEED_RAMP[rotor]} needs data = [target rad/s, '
+                                         f'rate rad/s^2], got {len(values)} values')
+                target, rate = values
+                if self.ramp_rates[r] == rate and w == target:
+                    return   # a resent request: already in force
+                limit = self.sim.params['drive.max_acceleration']
+                if not (math.isfinite(rate) and 0.0 < rate <= limit):
+                    raise ParameterError(f'{rotor} ramp rate {rate!r} rad/s^2 refused: it must '
+                                         f'be within (0, {limit:g}] rad/s^2 '
+                                         f'(drive.max_acceleration)')
+                self.sim.set_speed_setpoint(rotor, target, accel=rate)
+                self.ramp_rates[r] = rate
+            except ParameterError as exc:
+                self.get_logger().warn(f'{exc}; keeping {w:.6g} rad/s')
+                return
+            speed = self.sim.speeds[r]
+        self.get_logger().info(f'{rotor} ramp: {speed:.6g} -> {target:.6g} rad/s at '
+                               f'{rate:.6g} rad/s^2 from t = {self.sim.time:.6f} s')
+
+    def restore_ramps(self):
+        """Re-apply the ramp rates in force (a parameter update resets every rotor's rate to
+        drive.max_acceleration), under the lock."""
+        for r, rotor in enumerate(T.ROTORS):
+            if self.ramp_rates[r] is not None:
+                try:
+                    self.sim.set_speed_setpoint(rotor, self.sim.setpoints[r],
+                                                accel=self.ramp_rates[r])
+                except ParameterError:   # e.g. the outer rotor now follows a speed ratio
+                    self.ramp_rates[r] = None
 
     def on_reset(self, request, response):
         with self.control():
             self.flush()
             self.sim.reset()
+            self.ramp_rates = [None, None]
             self.first_block = None
             self.diverged = None
             self.reset_counters()
@@ -451,6 +507,7 @@ class Rig(Node):
                     self.sim.update_parameters(model)
                 except ParameterError as exc:
                     return SetParametersResult(successful=False, reason=str(exc))
+                self.restore_ramps()
                 # In effect from the next block on, which starts at the current sim time.
                 faults = self.fault_log.record(model, self.sim.time)
             for p in params:
@@ -483,6 +540,8 @@ class Rig(Node):
         with self.control():
             pacer = self.pacer
             now = time.monotonic()
+            running = not self.paused and self.diverged is None
+            behind = pacer.behind_s(self.sim.sample_index, now) if running else 0.0
             sim_s = (self.sim.sample_index - self.window_sample) / self.builder.sample_rate
             achieved = sim_s / (now - self.window_wall) if now > self.window_wall else 0.0
             # Flat out this is how close the rig runs to the kernel's own ceiling (1); at real
@@ -498,19 +557,21 @@ class Rig(Node):
             elif self.paused:
                 level, message = DiagnosticStatus.OK, 'paused'
             elif pacer.slips > window_slips or (
-                    self.rtf > 0 and pacer.lag_s > pacer.block_wall_period):
+                    self.rtf > 0 and behind > self.builder.block_samples /
+                    self.builder.sample_rate):
                 level, message = DiagnosticStatus.WARN, (
-                    f'cannot keep up with real-time factor {self.rtf:g}: {pacer.lag_s:.3f} s '
+                    f'cannot keep up with real-time factor {self.rtf:g}: {behind:.3f} s '
                     f'behind, {pacer.slipped_s:.3f} s slipped so far')
             else:
                 level, message = DiagnosticStatus.OK, 'running'
             values = {
                 'model': 'diverged' if self.diverged is not None else 'ok',
                 'paused': str(self.paused).lower(),
+                'wall_time_s': f'{now:.6f}',
                 'sim_time_s': f'{self.sim.time:.6f}',
                 'real_time_factor_target': f'{self.rtf:g}',
                 'real_time_factor_achieved': f'{achieved:.4f}',
-                'lag_s': f'{pacer.lag_s:.6f}',
+                'lag_s': f'{behind:.6f}',
                 'slipped_s': f'{pacer.slipped_s:.6f}',
                 'slips': str(pacer.slips),
                 'late_blocks': str(pacer.late_blocks),
@@ -522,6 +583,7 @@ class Rig(Node):
                 values[f'{rotor}_speed_rad_s'] = f'{speeds[r]:.6f}'
                 values[f'{rotor}_speed_rpm'] = f'{speeds[r] * RPM_PER_RAD_S:.3f}'
                 values[f'{rotor}_setpoint_rad_s'] = f'{setpoints[r]:.6f}'
+                values[f'{rotor}_acceleration_rad_s2'] = f'{self.sim.drive[r, 2]:.6g}'
             stamp_ns = self.sim.sample_index * self.builder.sample_period_ns
         status = DiagnosticStatus(level=level, name=self.get_fully_qualified_name(),
                                   message=message, hardware_id='dualrotor_rig',
