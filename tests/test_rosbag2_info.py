@@ -21,8 +21,8 @@ WARNINGS = {
     'bag_with_topics_and_service_events': [
         'channel 5 (/events/write_split, 0 messages) is only in the summary section',
         'schema 3 (rosbag2_interfaces/msg/WriteSplitEvent) is only in the summary section'],
-    'convert_a': ['statistics start/end times (1000000, 99000000 ns) differ from the messages '
-                  '(0, 99000000 ns)'],
+    'convert_a': ['statistics start/end times (1000000, 100000000 ns) differ from the messages '
+                  '(0, 100000000 ns)'],
 }
 
 
@@ -75,10 +75,10 @@ def test_strict_mode_keeps_the_strict_verdict(bags, name):
 def test_split_files_and_distro(bags):
     bag = open_bag(bags['wbag'])
     assert [f.rsplit('/', 1)[1] for f in bag.files] == [f'wbag_{i}.mcap' for i in range(5)]
-    assert bag.message_count == 800 and bag.ros_distro == ''
-    assert sum(1 for _ in bag.messages()) == 800
+    assert bag.message_count == 6074 and bag.ros_distro == ''
+    assert sum(1 for _ in bag.messages()) == 6074
     times = [m.log_time_ns for m in bag.messages()]
-    assert times == sorted(times) and times[0] == 1000 and times[-1] == 1799
+    assert times == sorted(times) and times[0] == 1000 and times[-1] == 2998
 
 
 LATCHED = qos_dict('keep_last', 1, 'reliable', 'transient_local')

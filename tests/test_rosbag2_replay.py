@@ -1,5 +1,6 @@
 """replay of bags written the way rosbag2 writes them, into a subscriber over real DDS: the
-talker bag (metadata v4, Foxy QoS) and the five-file wbag; a bag whose message types are not
+talker bag (metadata v4, Foxy QoS, /rosout with a 10 s lifespan) and the five-file wbag (6074
+messages, many sharing a log time); a bag whose message types are not
 installed is an error; bad settings and Ctrl-C while the bag loads give one line, no traceback.
 """
 import errno
@@ -11,7 +12,7 @@ import time
 
 import pytest
 from bagtools import REPO, ros_env, script
-from test_rosbag2_bags import WBAG_TOPICS, build
+from test_rosbag2_bags import WBAG_TOPICS, build, wbag_messages
 
 DOMAINS = {'talker': 101, 'wbag': 102, 'signals': 103, 'errors': 104}
 
@@ -85,10 +86,10 @@ def test_replay_talker(tmp_path):
         assert 'replayed 20 messages' in result.stderr
         assert sub.wait_for({'/topic': 10})
         topic = [m.data for m in sub.received['/topic']]
-        assert topic == [f'Hello World: {k}' for k in range(1, 11)]
+        assert topic == [f'Hello, world! {k}' for k in range(10)]
         # /rosout also carries the replay node's own log lines
-        logged = [m.msg for m in sub.received['/rosout'] if m.name == 'talker']
-        assert logged == [f'Publishing: Hello World: {k}' for k in range(1, 11)]
+        logged = [m.msg for m in sub.received['/rosout'] if m.name == 'minimal_publisher']
+        assert logged == [f"Publishing: 'Hello, world! {k}'" for k in range(10)]
     finally:
         sub.close()
 
@@ -100,10 +101,13 @@ def test_replay_five_file_wbag(tmp_path):
     try:
         result = run_replay([bag, '--wait-for-subscribers', '--delay', '0.5'], DOMAINS['wbag'])
         assert result.returncode == 0, result.stderr
-        assert 'replayed 800 messages' in result.stderr
-        assert sub.wait_for({name: 100 for name in WBAG_TOPICS})
+        assert 'replayed 6074 messages' in result.stderr
+        expected = {name: [] for name in WBAG_TOPICS}
+        for topic, _, text in wbag_messages():
+            expected[topic].append(text)
+        assert sub.wait_for({name: len(texts) for name, texts in expected.items()})
         for name in WBAG_TOPICS:
-            assert [m.data for m in sub.received[name]] == [f'{name} {k}' for k in range(100)]
+            assert [m.data for m in sub.received[name]] == expected[name]
     finally:
         sub.close()
 

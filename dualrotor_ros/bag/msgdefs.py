@@ -114,3 +114,80 @@ def full_type_name(type_name):
     """'sensor_msgs/PointCloud2' -> 'sensor_msgs/msg/PointCloud2' (the name rosbag2 stores)."""
     package, name = split_type_name(type_name)
     return f'{package}/msg/{name}'
+
+
+# -- service events ----------------------------------------------------------------------------
+# rosbag2 stores a `pkg/srv/Name_Event` topic's schema as the .srv text (request `---`
+# response; Jazzy's writer adds `SRV:`/`MSG:` sections), not as the Event message on the wire.
+SERVICE_EVENT_SUFFIX = '_Event'
+SECTION_SEPARATOR = re.compile(r'^={3,}[ \t]*$', re.M)
+SRV_SPLIT = re.compile(r'^---[ \t]*$', re.M)
+SECTION_NAME = re.compile(r'^\s*(MSG|SRV|IDL):\s*(\S+)\s*$', re.M)
+# service_msgs/msg/ServiceEventInfo of Jazzy, for hosts without service_msgs installed.
+SERVICE_EVENT_INFO = ('uint8 event_type\nbuiltin_interfaces/Time stamp\nchar[16] client_gid\n'
+                      'int64 sequence_number\n')
+
+
+def is_service_event_type(type_name):
+    parts = type_name.split('/')
+    return (len(parts) == 3 and parts[1] == 'srv' and parts[2].endswith(SERVICE_EVENT_SUFFIX)
+            and len(parts[2]) > len(SERVICE_EVENT_SUFFIX))
+
+
+def is_service_text(text):
+    """True if a schema text is a .srv definition (a `---` line before any MSG section)."""
+    return bool(SRV_SPLIT.search(SECTION_SEPARATOR.split(_drop_srv_header(text))[0]))
+
+
+def _drop_srv_header(text):
+    """Text without a leading `====`/`SRV: pkg/srv/Name` header (Jazzy's form)."""
+    stripped = text.lstrip('\n')
+    match = SECTION_SEPARATOR.match(stripped)
+    if match:
+        stripped = stripped[match.end():].lstrip('\n')
+    header = SECTION_NAME.match(stripped)
+    if header and header.group(1) == 'SRV':
+        stripped = stripped[header.end():].lstrip('\n')
+    return stripped
+
+
+def service_event_definition(type_name, srv_text):
+    """(decoder name, ros2msg text) of the `pkg/srv/Name_Event` message for a stored .srv schema.
+
+    The Event is `service_msgs/ServiceEventInfo info`, `Name_Request[<=1] request`,
+    `Name_Response[<=1] response`. Underscores are not valid in ros2msg names, so the parts are
+    named `NameEvent`, `NameRequest`, `NameResponse` (the wire bytes do not depend on names).
+    """
+    package, _, event = type_name.split('/')
+    service = event[:-len(SERVICE_EVENT_SUFFIX)].replace('_', '')
+    sections = SECTION_SEPARATOR.split(_drop_srv_header(srv_text))
+    parts = SRV_SPLIT.split(sections[0], maxsplit=1)
+    request, response = (parts + [''])[:2]
+    present = {m.group(2) for s in sections[1:] for m in [SECTION_NAME.search(s)] if m}
+    root = f'{package}/srv/{service}Event'
+    text = (f'service_msgs/ServiceEventInfo info\n{package}/{service}Request[<=1] request\n'
+            f'{package}/{service}Response[<=1] response\n')
+    for name, body in ((f'{package}/{service}Request', request),
+                       (f'{package}/{service}Response', response)):
+        text += f'\n{SEPARATOR}\nMSG: {name}\n{body.strip()}\n'
+    try:
+        info = schema_text('service_msgs/msg/ServiceEventInfo')
+    except MessageDefinitionError:
+        info = SERVICE_EVENT_INFO
+    text += f'\n{SEPARATOR}\nMSG: service_msgs/ServiceEventInfo\n{info}'
+    for section in sections[1:]:
+        if section.strip():
+            text += f'\n{SEPARATOR}\n{section.strip()}\n'
+    # An older writer stored the .srv text alone: installed definitions fill in what it uses.
+    for dep in sorted(set(dependencies(f'{package}/msg/{service}', request + '\n' + response))):
+        if dep not in present and _short(dep) not in {_short(p) for p in present}:
+            try:
+                text += f'\n{SEPARATOR}\nMSG: {dep}\n' + schema_text(full_type_name(dep))
+            except MessageDefinitionError:
+                pass   # the decoder names what is missing
+    return root, text
+
+
+def _short(type_name):
+    package, name = split_type_name(type_name)
+    return f'{package}/{name}'

@@ -19,6 +19,7 @@ from mcap.reader import SeekingReader
 from mcap.records import Footer
 
 from .. import compat
+from . import msgdefs
 from .errors import BagError
 from .qos import load_profiles
 
@@ -352,7 +353,10 @@ class BagReader:
         decoder = self._decoders.get(key)
         if decoder is None:
             try:
-                decoder = compat.cdr_decoders(schema.name, schema.data.decode())[schema.name]
+                name, text = schema.name, schema.data.decode()
+                if msgdefs.is_service_event_type(name) and msgdefs.is_service_text(text):
+                    name, text = msgdefs.service_event_definition(name, text)
+                decoder = compat.cdr_decoders(name, text)[name]
             except compat.CompatError as exc:
                 raise BagError(f'{self.path}: cannot decode {schema.name}: {exc}') from None
             except Exception as exc:
