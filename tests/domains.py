@@ -15,7 +15,8 @@ where a helper was given a block above it.
 DOMAINS = {
     'test_bag_bad_input': (44,),
     'test_recorder': (45, 46, 47, 48),          # SIGTERM, SIGINT, SIGKILL, unwritable
-    'test_replay': (49, 50),                     # --clock, --rate/--start-offset
+    'test_replay': (49, 50, 160, 161),           # --clock, --rate/--start-offset, --loop,
+                                                 # --topics
     'bench_recorder': (60,),
     'test_rig_stream': (70,),
     'test_rig_control': (71,),

@@ -1,11 +1,17 @@
-"""replay in its own process into a subscriber in another: same messages, same order, original
-timing at rate 1 (within a few ms), /clock follows; rate and start offset."""
+"""replay in its own process into a subscriber in another: same messages, same order (per topic
+exactly, across topics with a bounded number displaced), original timing at rate 1 (within a
+few ms), /clock follows; rate and start offset; --loop plays the bag again; --topics selects."""
+import bisect
 import json
+import signal
 import statistics
 import subprocess
 import sys
 
 from bagtools import REPO, ros_env, script, write_test_bag
+from domains import DOMAINS
+
+CLOCK_DOMAIN, RATE_DOMAIN, LOOP_DOMAIN, TOPICS_DOMAIN = DOMAINS['test_replay']
 
 BLOCKS = 100   # 2 s of bag time: a block every 20 ms, a keyphasor 10 ms after each
 BAG_START = 1_700_000_000_000_000_000
@@ -19,18 +25,22 @@ def expected_messages(first_block=0):
     return out
 
 
+def start_subscriber(summary, expect, env, clock=False):
+    subscriber = subprocess.Popen(
+        [sys.executable, f'{REPO}/tests/bagtools.py', 'subscribe', '--expect', str(expect),
+         '--summary', str(summary)] + (['--clock'] if clock else []),
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert subscriber.stdout.readline().strip() == 'ready'
+    return subscriber
+
+
 def replay_into_subscriber(tmp_path, domain_id, replay_args, expect):
     bag = tmp_path / 'bag'
     write_test_bag(str(bag), BLOCKS, keyphasor_reliability='reliable')
     env = ros_env(domain_id)
     summary = tmp_path / 'received.json'
-    sub_args = ['--clock'] if '--clock' in replay_args else []
-    subscriber = subprocess.Popen(
-        [sys.executable, f'{REPO}/tests/bagtools.py', 'subscribe', '--expect', str(expect),
-         '--summary', str(summary)] + sub_args,
-        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    subscriber = start_subscriber(summary, expect, env, clock='--clock' in replay_args)
     try:
-        assert subscriber.stdout.readline().strip() == 'ready'
         replay = subprocess.run([script('replay'), str(bag), '--wait-for-subscribers',
                                  '--delay', '0.5'] + replay_args,
                                 env=env, capture_output=True, text=True, timeout=60)
@@ -42,12 +52,45 @@ def replay_into_subscriber(tmp_path, domain_id, replay_args, expect):
     return json.loads(summary.read_text())
 
 
+def displaced(received, expected):
+    """How many received messages must be taken out to leave the rest in bag order across
+    topics (length minus the longest subsequence in bag order)."""
+    position = {(e[0], e[1]): k for k, e in enumerate(expected)}
+    tails = []
+    for r in received:
+        k = position[(r[0], r[1])]
+        at = bisect.bisect_left(tails, k)
+        tails[at:at + 1] = [k]
+    return len(received) - len(tails)
+
+
+# A message is taken before an earlier one only if it was delivered more than the 10 ms bag
+# spacing late; assert_on_schedule lets 10 % of deliveries be later than 15 ms, so at most 10 %
+# may be displaced. A replay that merged the topics wrongly (all of one, then the other; pairs
+# swapped) displaces 50 %.
+DISPLACED_FRACTION = 0.10
+
+
 def assert_same_messages(received, expected):
-    """Every message once, in order on each topic. (Across topics the subscriber's executor
-    may take two messages that arrived together in either order: not the replay's doing.)"""
+    """Every message once, in order on each topic; across topics at most DISPLACED_FRACTION of
+    the messages out of bag order (the subscriber's executor may take two messages that
+    arrived together in either order: not the replay's doing)."""
     for topic in ('/displacement', '/inner/keyphasor'):
         assert [r[1] for r in received if r[0] == topic] == \
             [e[1] for e in expected if e[0] == topic], topic
+    assert displaced(received, expected) <= DISPLACED_FRACTION * len(expected), \
+        [r[:2] for r in received]
+
+
+def test_the_displaced_count_sees_a_wrong_merge():
+    expected = expected_messages()
+    assert displaced(expected, expected) == 0
+    by_topic = sorted(expected, key=lambda e: e[0])            # one topic, then the other
+    assert displaced(by_topic, expected) == BLOCKS - 1   # the last keyphasor stays in order
+    swapped = [expected[k ^ 1] for k in range(len(expected))]  # each pair the wrong way round
+    assert displaced(swapped, expected) == BLOCKS
+    late = expected[1:4] + expected[:1] + expected[4:]         # one delivery late
+    assert displaced(late, expected) == 1
 
 
 def assert_on_schedule(errors_ms):
@@ -68,7 +111,7 @@ def timing_errors_ms(received, expected, rate=1.0):
 
 
 def test_replay_same_messages_order_and_timing_with_clock(tmp_path):
-    got = replay_into_subscriber(tmp_path, 49, ['--clock', '100'], 2 * BLOCKS)
+    got = replay_into_subscriber(tmp_path, CLOCK_DOMAIN, ['--clock', '100'], 2 * BLOCKS)
     expected = expected_messages()
     assert_same_messages(got['received'], expected)
     errors = timing_errors_ms(got['received'], expected)
@@ -90,7 +133,7 @@ def test_replay_same_messages_order_and_timing_with_clock(tmp_path):
 
 def test_replay_rate_and_start_offset(tmp_path):
     # skip the first second of the bag, play the rest twice as fast: 50 blocks in ~0.5 s
-    got = replay_into_subscriber(tmp_path, 50, ['--rate', '2', '--start-offset', '1.0'],
+    got = replay_into_subscriber(tmp_path, RATE_DOMAIN, ['--rate', '2', '--start-offset', '1.0'],
                                  BLOCKS)
     expected = expected_messages(first_block=50)
     assert_same_messages(got['received'], expected)
@@ -98,3 +141,42 @@ def test_replay_rate_and_start_offset(tmp_path):
     assert_on_schedule(errors)
     span_s = (got['received'][-1][2] - got['received'][0][2]) / 1e9
     assert abs(span_s - 0.995 / 2) < 0.03
+
+
+def test_replay_loop_plays_the_bag_again_until_stopped(tmp_path):
+    bag = tmp_path / 'bag'
+    write_test_bag(str(bag), BLOCKS, keyphasor_reliability='reliable')
+    env = ros_env(LOOP_DOMAIN)
+    summary = tmp_path / 'received.json'
+    subscriber = start_subscriber(summary, 4 * BLOCKS, env)   # two passes
+    replay = subprocess.Popen([script('replay'), str(bag), '--loop', '--wait-for-subscribers',
+                               '--delay', '0.5'], env=env, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True)
+    try:
+        subscriber.communicate(timeout=60)
+        replay.send_signal(signal.SIGINT)
+        _, stderr = replay.communicate(timeout=30)
+    finally:
+        for process in (subscriber, replay):
+            if process.poll() is None:
+                process.kill()
+    assert replay.returncode == 0, stderr
+    assert 'Traceback' not in stderr and '(stopped)' in stderr
+    received = json.loads(summary.read_text())['received']
+    assert len(received) >= 4 * BLOCKS
+    first, second = received[:2 * BLOCKS], received[2 * BLOCKS:4 * BLOCKS]
+    assert_same_messages(first, expected_messages())
+    assert_same_messages(second, expected_messages())
+    # the second pass starts right after the first one's last message (1.99 s into the bag);
+    # 0.2 s: two of the worst single deliveries assert_on_schedule allows
+    gap_s = (second[0][2] - first[0][2]) / 1e9
+    assert abs(gap_s - 1.99) < 0.2, gap_s
+
+
+def test_replay_topics_plays_only_the_selected_topic(tmp_path):
+    got = replay_into_subscriber(tmp_path, TOPICS_DOMAIN, ['--topics', '/inner/keyphasor'],
+                                 BLOCKS)
+    assert {r[0] for r in got['received']} == {'/inner/keyphasor'}
+    assert [r[1] for r in got['received']] == list(range(BLOCKS))
+    expected = [e for e in expected_messages() if e[0] == '/inner/keyphasor']
+    assert_on_schedule(timing_errors_ms(got['received'], expected))
