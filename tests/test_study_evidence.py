@@ -4,10 +4,10 @@ import math
 import numpy as np
 import pytest
 
-from dualrotor_ros.analysis import AnalysisError
+from dualrotor_ros.analysis import AnalysisError, zero_one_test
 from dualrotor_ros.analysis.poincare import classify_motion, section_spectrum
 from dualrotor_ros.analysis.synthetic import logistic_map
-from dualrotor_ros.studies.evidence import assess, base_difference, group, kind
+from dualrotor_ros.studies.evidence import assess, base_difference, group, kind, reassess
 from dualrotor_ros.studies.lyapunov import exponent_uncertainty
 
 GOLDEN = (math.sqrt(5) - 1) / 2
@@ -85,3 +85,45 @@ def test_not_converged_is_never_periodic_and_forced_torus_needs_forced_forcing()
     assert classify_motion(torus, lyapunov=-3.0).label == 'P~'
     assert classify_motion(torus, lyapunov=-3.0, forced_quasiperiodic=True).label == 'QPf'
     assert kind('QPf') == 'forced quasi-periodic'
+
+
+def test_exact_period_two_with_rounding_noise_has_a_small_zero_one_k():
+    # The returns of an exact P2 orbit carry only rounding noise past the pattern; differenced
+    # over the base period they were pure noise, and the 0-1 test read K 0.93-0.98.
+    rng = np.random.default_rng(4)
+    p2 = np.zeros((100, 4))
+    p2[:, 0] = np.resize([-44.6786e-6, -50.9634e-6], 100) + 1e-13 * rng.standard_normal(100)
+    p2[:, 1] = np.resize([3e-6, 1e-6], 100)
+    label, _, ev = assess(p2[:50], p2[50:], lam=-5.0, lam_err=0.5)
+    assert label == 'P2' and ev['confidence'] == 'firm'
+    assert ev['K01'] is not None and ev['K01'] < 0.2
+    noise = base_difference(p2[50:, 0])[0]          # what the 0-1 test used to be fed
+    assert zero_one_test(noise, min_samples=40).K > 0.5
+
+
+def test_periodic_is_firm_only_when_window_a_repeats_too():
+    p2 = np.zeros((80, 4))
+    p2[::2, 0] = 1e-6
+    decay = np.zeros((40, 4))
+    decay[:, 0] = 1e-6 * 0.9 ** np.arange(40) + np.resize([0.0, 1e-6], 40)
+    label, _, ev = assess(decay, p2[40:], lam=-5.0)
+    assert label == 'P2' and ev['class_first'] == 'P~' and ev['confidence'] == 'weak'
+
+
+def test_reassess_from_a_csv_row_gives_the_confidence_assess_gave():
+    x = logistic_map(500, r=3.99)
+    pts = np.zeros((len(x), 4))
+    pts[:, 0], pts[:, 1] = x * 1e-6, np.roll(x, 1) * 1e-6
+    label, _, ev = assess(pts[:250], pts[250:], lam=8.0, lam_err=1.0)
+    row = {'class': label, 'class_first': ev['class_first'], 'curve_frac': ev['curve_frac'],
+           'commensurate': str(ev['commensurate']), 'flatness': ev['flatness'],
+           'lambda_per_s': 8.0, 'lambda_err_per_s': 1.0}
+    # The tables keep window B rounded to 0.1 nm.
+    conf, k01 = reassess(row, np.round(pts[250:] * 1e10) / 1e10, two_windows=True)
+    assert conf == ev['confidence'] == 'firm' and k01 == pytest.approx(ev['K01'], abs=0.05)
+    assert reassess(dict(row, lambda_err_per_s=5.0), pts[250:], True)[0] == 'weak'
+    p2 = np.zeros((50, 4))
+    p2[::2, 0] = 1e-6
+    row_p = {'class': 'P2', 'class_first': 'P2'}
+    assert reassess(row_p, p2, two_windows=True)[0] == 'firm'
+    assert reassess(row_p, p2, two_windows=False)[0] == 'weak'

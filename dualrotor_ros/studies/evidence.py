@@ -1,12 +1,13 @@
 """How sure a motion class is, and whether two runs ended on the same attractor.
 
 ``assess`` combines what each kind of motion must show (docs/model.md §9-10):
-  * periodic (Pk): the returns repeat within 2 nm in two windows, the second after a doubled
-    transient;
+  * periodic (Pk): the returns repeat within 2 nm in both windows, the second after a
+    doubled transient;
   * quasi-periodic: a closed Poincaré curve, the strongest line of the return series
     incommensurate with the section, and lambda within its uncertainty of zero;
   * chaotic: lambda > 0 by more than twice its standard error, a flat (broadband) spectrum of
-    the returns and the 0-1 test's K near 1;
+    the returns and the 0-1 test's K above 0.5 (on window B's x_I returns as they are when
+    they repeat within 2 nm, else differenced over the base period; see ``zero_one_series``);
   * forced quasi-periodic (QPf, only where the forcing has frequencies incommensurate with
     T_eq): stable (lambda + 2 sigma < 0), neither repeating nor contracting, in both windows.
 The spectra are of the returns differenced over the base period (1, 2 or 4 returns), which
@@ -24,12 +25,14 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from dualrotor_ros.analysis.chaos import zero_one_test
-from dualrotor_ros.analysis.poincare import classify_motion, section_spectrum
+from dualrotor_ros.analysis.poincare import classify_motion, repeat_period, section_spectrum
 
 KIND_OF = {'P': 'periodic', 'Q': 'quasi-periodic', 'C': 'chaotic', 'U': 'unsettled',
            '~': 'not converged', 'F': 'forced quasi-periodic'}
 FLAT_BROADBAND = 0.1       # spectral flatness of the returns above which the spectrum is broadband
 K_CHAOS = 0.5              # 0-1 test threshold
+REPEAT_TOL = 2e-9          # m: the periodicity tolerance, also the 0-1 test's resolution
+ZERO_ONE_MIN = 40          # returns
 
 
 def group(label):
@@ -56,14 +59,51 @@ def base_difference(x, periods=(1, 2, 4)):
     return x[best:] - x[:-best], best
 
 
+def zero_one_series(late, tol_m=REPEAT_TOL):
+    """(series, k) for the 0-1 test from window B's returns (n, dof) in m: x_I as it is when
+    the returns repeat within tol_m (k = 0; differencing an exact orbit would leave only its
+    rounding noise, which reads as chaos), else x_I differenced over the base period k (a large
+    base orbit would otherwise dominate and read regular whatever rides on it)."""
+    late = np.asarray(late, float)
+    if repeat_period(late, tol_m)[0] is not None:
+        return late[:, 0], 0
+    return base_difference(late[:, 0])
+
+
+def zero_one_k(late, tol_m=REPEAT_TOL):
+    """K of the 0-1 test on window B's returns (None with fewer than ZERO_ONE_MIN)."""
+    x, _ = zero_one_series(late, tol_m)
+    if len(x) < ZERO_ONE_MIN:
+        return None
+    return zero_one_test(x, min_samples=ZERO_ONE_MIN, resolution=tol_m).K
+
+
+def is_firm(g, two_windows, first_group, curve_passed, commensurate, flatness, lam, lam_err,
+            k01):
+    """Whether a class of group g has all of its kind's evidence (module docstring)."""
+    err = lam_err if lam_err is not None and math.isfinite(lam_err) else 0.0
+    if g == 'P':
+        return bool(two_windows and first_group == 'P')
+    if g == 'Q':
+        return bool(curve_passed and commensurate is False and flatness is not None
+                    and flatness < FLAT_BROADBAND and lam is not None
+                    and abs(lam) <= 1.0 + 2 * err)
+    if g == 'F':
+        return bool(two_windows and lam is not None and lam + 2 * err < 0.0)
+    if g == 'C':
+        return bool(lam is not None and lam - 2 * err > 0.0 and flatness is not None
+                    and flatness > FLAT_BROADBAND and k01 is not None and k01 > K_CHAOS)
+    return False
+
+
 def assess(points_a, points_b=None, lam=None, lam_err=None, keyphasor_x=None,
            forced_quasiperiodic=False):
     """Class, kind, confidence and the evidence numbers of a run's Poincaré returns.
 
     points_a, points_b: (n, dof) returns in m of the first window and of the window after the
     doubled transient (None: one window only). lam, lam_err: lambda and its standard error, 1/s.
-    keyphasor_x: x_I at every rotor-I keyphasor over the windows (for the 0-1 test; default the
-    T_eq returns).
+    keyphasor_x: unused (kept for callers); the 0-1 test runs on the T_eq returns, because the
+    turn-by-turn series carries rotor II's T_eq pattern.
     """
     late = points_b if points_b is not None else points_a
     kw = {'forced_quasiperiodic': forced_quasiperiodic}
@@ -76,36 +116,31 @@ def assess(points_a, points_b=None, lam=None, lam_err=None, keyphasor_x=None,
         label = 'U'
     ev = {'class_first': cls_a.label, 'class_late': cls.label, 'period': cls.period,
           'curve_frac': cls.evidence.get('curve_fraction')}
-    # The 0-1 test on the base-differenced returns of each window: a large base orbit (P2,
-    # P4) would otherwise dominate and read regular whatever rides on it.
-    k0 = base_difference(late[:, 0])[1]
-    x = np.concatenate([w[k0:, 0] - w[:-k0, 0] for w in (points_a, points_b) if w is not None])
-    if keyphasor_x is not None and len(keyphasor_x) > len(x):
-        x = np.asarray(keyphasor_x, float)
     diff, k_base = base_difference(late[:, 0])
     spec = section_spectrum(diff) if len(diff) >= 16 else None
-    zo = zero_one_test(x, min_samples=50).K if len(x) >= 50 else None
+    zo = zero_one_k(late)
     ev['base_k'] = k_base
     ev.update({'rotation': spec['rotation'] if spec else None,
                'commensurate': spec['commensurate'] if spec else None,
                'flatness': spec['flatness'] if spec else None, 'K01': zo})
-    err = lam_err if lam_err is not None and math.isfinite(lam_err) else 0.0
-    g = group(label)
-    if g == 'P':
-        firm = points_b is not None
-    elif g == 'Q':
-        firm = (bool(cls.evidence.get('curve_passed')) and spec is not None
-                and not spec['commensurate'] and spec['flatness'] < FLAT_BROADBAND
-                and lam is not None and abs(lam) <= 1.0 + 2 * err)
-    elif g == 'F':
-        firm = points_b is not None and lam is not None and lam + 2 * err < 0.0
-    elif g == 'C':
-        firm = (lam is not None and lam - 2 * err > 0.0 and spec is not None
-                and spec['flatness'] > FLAT_BROADBAND and zo is not None and zo > K_CHAOS)
-    else:
-        firm = False
+    firm = is_firm(group(label), points_b is not None, group(cls_a.label),
+                   cls.evidence.get('curve_passed'), ev['commensurate'], ev['flatness'], lam,
+                   lam_err, zo)
     ev['confidence'] = 'firm' if firm else 'weak'
     return label, kind(label), ev
+
+
+def reassess(row, late, two_windows):
+    """(confidence, K01) of a sweep CSV row from its stored evidence and window B's returns
+    late (n, dof) m, by the rules of ``assess``: the verdicts can be re-derived from the
+    tables without re-simulating. two_windows: the run had the doubled-transient check."""
+    commensurate = {'True': True, 'False': False}.get(row.get('commensurate'))
+    curve = row.get('curve_frac')
+    k01 = zero_one_k(late) if late is not None and len(late) else None
+    firm = is_firm(group(row['class']), two_windows, group(row.get('class_first') or ''),
+                   curve is not None and curve >= 0.6, commensurate, row.get('flatness'),
+                   row.get('lambda_per_s'), row.get('lambda_err_per_s'), k01)
+    return ('firm' if firm else 'weak'), k01
 
 
 def _coords(points):
