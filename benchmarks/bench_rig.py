@@ -162,7 +162,8 @@ def ros_env():
 # Flat out, short windows alternate with the kernel alone (the rig paused): the host's speed
 # swung by up to 2x within a minute here (other virtual machines), which paired windows cancel.
 KERNEL_PAIR_S = 2.0
-INSTALLED_RIG = (os.path.join(REPO, '.venv', 'bin', 'rig'),)
+VENV_BIN = os.path.join(os.environ.get('DUALROTOR_VENV') or os.path.join(REPO, '.venv'), 'bin')
+INSTALLED_RIG = (os.path.join(VENV_BIN, 'rig'),)
 
 
 def start_rig(command, *params):
@@ -175,7 +176,7 @@ def start_rig(command, *params):
 
 
 def start_recorder(directory):
-    args = [os.path.join(REPO, '.venv', 'bin', 'recorder'), '--ros-args', '-p',
+    args = [os.path.join(VENV_BIN, 'recorder'), '--ros-args', '-p',
             f'output_dir:={os.path.join(directory, "bag")}']
     return subprocess.Popen(args, env=ros_env(), stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, cwd=REPO)

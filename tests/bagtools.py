@@ -25,7 +25,9 @@ import time
 import numpy as np
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-VENV_BIN = os.path.join(REPO, '.venv', 'bin')
+# The venv the scripts use: DUALROTOR_VENV moves it (scripts/env.sh).
+VENV = os.environ.get('DUALROTOR_VENV') or os.path.join(REPO, '.venv')
+VENV_BIN = os.path.join(VENV, 'bin')
 sys.path.insert(0, REPO)
 
 from dualrotor_ros.topics import DISPLACEMENT, KEYPHASOR, PointCloudLayout  # noqa: E402

@@ -23,12 +23,12 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import pytest
+from bagtools import VENV_BIN
 from domains import DOMAINS
 
 pytestmark = pytest.mark.slow
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-VENV_BIN = os.path.join(REPO, '.venv', 'bin')
 FUZZ_DOMAINS = DOMAINS['test_cli_fuzz']
 TIMEOUT_S = 40.0          # generous: the machine is shared; a refusal takes 1-5 s
 PARALLEL = 3
