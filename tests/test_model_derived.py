@@ -1,8 +1,10 @@
 """Derived checks of docs/model.md §8.1 and §8.3 computed independently of the code under test.
 
 * The static equilibrium's variation with the cage angle: the bearing loads are statically
-  determinate, so each bearing's 2-D deflection follows from its own force law alone (solved
-  here with a separate NumPy force law) and the rotor positions from the geometry.
+  determinate, so each bearing's 2-D deflection follows from its own force law and its own
+  cage angle alone (solved here with a separate NumPy force law) and the rotor positions from
+  the geometry, linearly. The spread over all combinations of the four cage angles is then the
+  sum of the four bearings' own spreads; 800 random sets of the solver stay inside it.
 * The frequency table: the varying-compliance and ball-pass lines, from the rolling law,
   found in the model's own output (ball loads at S2).
 """
@@ -29,6 +31,8 @@ def bearing_force(p, b, delta, cage):
 
 
 def independent_equilibrium(p, cage_fraction):
+    """cage_fraction: of a ball pitch, one for all bearings or one per bearing (1..4)."""
+    fractions = np.broadcast_to(np.asarray(cage_fraction, dtype=float), (4,))
     g = p['gravity']
     l1, l2, l3, l4, l5 = (p[f'layout.l{i}'] for i in range(1, 6))
     w2 = p['rotor_outer.mass'] * g
@@ -39,7 +43,7 @@ def independent_equilibrium(p, cage_fraction):
     loads = {1: r1, 2: r2, 3: -r3, 4: r4}           # on the inner-ring bodies, +y
     delta = {}
     for b, load in loads.items():
-        cage = cage_fraction * 2 * np.pi / p[f'bearing_{b}.n_balls']
+        cage = fractions[b - 1] * 2 * np.pi / p[f'bearing_{b}.n_balls']
         sol = optimize.fsolve(lambda d: (bearing_force(p, b, d, cage) - [0.0, load]) / 100.0,
                               [0.0, -np.sign(load) * 4 * UM], xtol=1e-12)
         delta[b] = sol
@@ -67,23 +71,52 @@ def independent_equilibrium(p, cage_fraction):
                      0.0, sag[1], 0.0, sag[2], 0.0, sag[4]])
 
 
+def with_cages(p0, fractions):
+    return p0.replace({f'bearing_{b}.cage_phase': fractions[b - 1] * 2 * math.pi
+                       / p0[f'bearing_{b}.n_balls'] for b in (1, 2, 3, 4)})
+
+
+def spreads(runs):
+    """(y, x, tilt, pedestal) spans of a set of equilibria (rows of 14)."""
+    s = np.max(runs, axis=0) - np.min(runs, axis=0)
+    return np.max(s[[1, 5]]), np.max(s[[0, 4]]), np.max(s[[2, 3, 6, 7]]), np.max(s[8:])
+
+
+# docs/model.md §8.1: over all combinations of the four cage angles, 0.046 µm in y, 0.20 µm
+# in x, 1.36 µrad in the tilts.
+DOCUMENTED_SPAN = (0.0464 * UM, 0.204 * UM, 1.36e-6)
+
+
 def test_static_equilibrium_varies_with_the_cage_angle_as_statics_say():
     p0 = load_parameters('S0')
-    runs = []
-    for frac in np.linspace(0.0, 1.0, 6, endpoint=False):
-        p = p0.replace({f'bearing_{b}.cage_phase': frac * 2 * math.pi / p0[f'bearing_{b}.n_balls']
-                        for b in (1, 2, 3, 4)})
-        q = static_equilibrium(p)
-        expect = independent_equilibrium(p0, frac)
-        assert q == pytest.approx(expect, abs=1e-11), frac    # 0.01 nm / 0.01 nrad level
-        runs.append(q)
-    runs = np.array(runs)
-    spread = runs.max(axis=0) - runs.min(axis=0)
-    # docs/model.md §8.1: at most 0.05 um in y, 0.16 um in x, 1.1 urad; pedestals fixed.
-    assert np.max(spread[[1, 5]]) < 0.05 * UM and np.max(spread[[0, 4]]) < 0.16 * UM
-    assert np.max(spread[[2, 3, 6, 7]]) < 1.1e-6
-    assert np.max(spread[8:]) < 1e-12
-    assert np.max(spread[[0, 4]]) > 0.01 * UM      # the cage does move the rotors
+    rng = np.random.default_rng(800)
+    random_sets = rng.random((800, 4))
+    # the solver against the independent statics: six synchronised and 16 random sets
+    for fractions in [np.full(4, f) for f in np.linspace(0.0, 1.0, 6, endpoint=False)] + \
+            list(random_sets[::50]):
+        q = static_equilibrium(with_cages(p0, fractions))
+        expect = independent_equilibrium(p0, fractions)
+        assert q == pytest.approx(expect, abs=1e-11), fractions    # 0.01 nm / 0.01 nrad
+    # all combinations: each bearing's own span over a ball pitch (64 positions), summed
+    base = independent_equilibrium(p0, np.zeros(4))
+    own = []
+    for b in range(4):
+        sweep = [independent_equilibrium(p0, np.eye(4)[b] * k / 64) for k in range(64)]
+        own.append(np.array(sweep) - base)
+    mixed = random_sets[7]
+    by_parts = base + sum(own[b][int(round(mixed[b] * 64)) % 64] for b in range(4))
+    assert independent_equilibrium(p0, np.round(mixed * 64) / 64) == \
+        pytest.approx(by_parts, abs=1e-15)                  # the superposition is exact
+    total = sum(np.max(o, axis=0) - np.min(o, axis=0) for o in own)
+    bound = (np.max(total[[1, 5]]), np.max(total[[0, 4]]), np.max(total[[2, 3, 6, 7]]))
+    assert bound == pytest.approx(DOCUMENTED_SPAN, rel=0.01)
+    assert np.max(total[8:]) == 0.0                         # pedestals fixed
+    # 800 random sets of the solver: inside the bound, and near it (the cage does move them)
+    runs = np.array([static_equilibrium(with_cages(p0, f)) for f in random_sets])
+    y, x, tilt, pedestal = spreads(runs)
+    for got, most in zip((y, x, tilt), bound):
+        assert 0.8 * most < got <= most + 1e-12
+    assert pedestal < 1e-12
 
 
 def test_frequency_table_lines_in_the_model_output():
