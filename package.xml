@@ -26,8 +26,10 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
+  <!-- The model kernel is C (dualrotor_ros/model/csrc), built by setuptools during
+       `colcon build` / `pip install` with the system C compiler; it needs no Python headers. -->
+  <build_depend>python3-setuptools</build_depend>
   <!-- Not in rosdep's base set: install with pip (see requirements.lock). -->
-  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-mcap-pip</exec_depend>
   <exec_depend>python3-mcap-ros2-support-pip</exec_depend>
   <!-- foxglove_server: the Foxglove WebSocket server (compiled wheel, PyPI foxglove-sdk). -->

@@ -4,4 +4,3 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export RMW_IMPLEMENTATION=${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}
 REPO_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="${DUALROTOR_VENV:-$REPO_ROOT/.venv}"
-export NUMBA_CACHE_DIR="${NUMBA_CACHE_DIR:-$REPO_ROOT/.venv/numba-cache}"

@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
-# Create (or refresh) the project venv from the pinned lock file and install the package.
-# Idempotent: a second run only reinstalls when requirements.lock or setup.py changed.
+# Create (or refresh) the project venv from the pinned lock file and install the package, which
+# builds the model's C kernel (dualrotor_ros/model/csrc, a few seconds).
+# Idempotent: a second run only reinstalls when requirements.lock, setup.py or the kernel's
+# sources changed.
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/env.sh"
 cd "$REPO_ROOT"
@@ -17,7 +19,8 @@ pick_python() {
 }
 
 stamp="$VENV/.dualrotor-installed"
-want="$(cat requirements.lock setup.py | sha256sum | cut -d' ' -f1)"
+want="$(cat requirements.lock setup.py dualrotor_ros/model/kernel_build.py \
+        dualrotor_ros/model/csrc/* | sha256sum | cut -d' ' -f1)"
 if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ]; then
   exit 0
 fi
@@ -27,6 +30,7 @@ if [ ! -x "$VENV/bin/python" ]; then
 fi
 "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --upgrade pip==25.3
 "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -r requirements.lock
+echo "installing dualrotor_ros and building its model kernel (C, a few seconds)"
 "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps -e .
 echo "$want" > "$stamp"
 echo "venv ready: $VENV"

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from dualrotor_ros.model import load_parameters
-from dualrotor_ros.model.kernels import bearing_force, bearing_tuples
+from dualrotor_ros.model.kernels import bearing_force
 from dualrotor_ros.model.layout import N_DOF, dof_index
 from dualrotor_ros.model.reference import ReferenceModel, SpeedProfile
 from dualrotor_ros.model.statics import (StaticSolveError, static_bearing_loads,
@@ -136,7 +136,7 @@ def test_untilted_rotor_is_refused_with_the_reason():
 def force(delta_um, cage, gamma=1e-6, p=None):
     p = p or load_parameters('S2', {'bearing_1.clearance': gamma})
     fx, fy, _ = bearing_force(delta_um[0] * UM, delta_um[1] * UM, math.cos(cage),
-                              math.sin(cage), bearing_tuples(p.bearing_table())[0])
+                              math.sin(cage), p.bearing_table()[0])
     return np.array([fx, fy])
 
 

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import layout as L
-from .kernels import advance_block, advance_block_faults, empty_work, faults_active
+from .kernels import BlockKernel, faults_active
 from .parameters import PARAMETER_SPECS, ParameterError
 from .probes import default_probes, readout_matrix
 from .sensors import Instruments
@@ -88,13 +88,22 @@ class Simulator:
         revs = n * self.sample_period * params['drive.max_speed'] / (2 * math.pi)
         self._kp_times = np.zeros((2, int(math.ceil(revs)) + 4))
         self._kp_count = np.zeros(2, dtype=np.int64)
-        self._work = empty_work()
-        self._ztmp = np.zeros(L.N_STATE)
         self._status = np.zeros(3, dtype=np.int64)
         self.z = np.zeros(L.N_STATE)
         self.ang = np.zeros(L.N_ANGLES)
         self.drive = np.zeros((2, 3))
+        self._describe()
         self.reset()
+
+    def _describe(self):
+        """Hand the kernel this simulator's arrays (again after P or B were replaced)."""
+        self._kernel = BlockKernel(
+            z=self.z, ang=self.ang, drive=self.drive, P=self.P, B=self.B,
+            inv_mass=self.inv_mass, periods=self.periods, limits=self.limits, W=self.W,
+            steps_per_sample=self.steps_per_sample, dt=self.dt, out_probe=self._out_probe,
+            out_q=self._out_q, out_speed=self._out_speed, out_angle=self._out_angle,
+            out_load=self._out_load, out_accel=self._out_accel, kp_times=self._kp_times,
+            kp_count=self._kp_count, status=self._status)
 
     # -- configuration ---------------------------------------------------------------------
     def _build_tables(self):
@@ -235,6 +244,7 @@ class Simulator:
         self.params = new
         drive = self.drive.copy()
         self._build_tables()
+        self._describe()
         self.drive[:] = drive
         self.set_speed_ratio(new['drive.speed_ratio'])
         self.set_max_acceleration(new['drive.max_acceleration'])
@@ -254,19 +264,19 @@ class Simulator:
             raise ValueError(f'n_samples must be in 1..{self.max_block_samples}, got {n_samples}')
         t0 = self.time
         if not self._faults:
-            done = self._step(advance_block, n)
+            done = self._kernel.advance(n, False)
         elif self._defects or self._rub_engaged:
-            done = self._step(advance_block_faults, n)
+            done = self._kernel.advance(n, True)
             if not self._defects and self._status[0] == L.STATUS_OK and not self._near_rub(n):
                 self._rub_engaged = False      # clear of every ring again: the clean kernel
         else:
             saved = self.z.copy(), self.ang.copy(), self.drive.copy()
-            done = self._step(advance_block, n)
+            done = self._kernel.advance(n, False)
             if self._status[0] != L.STATUS_OK or self._near_rub(n):
                 # The orbit came near a ring: step the block again with the contact in.
                 self.z[:], self.ang[:], self.drive[:] = saved
                 self._rub_engaged = True
-                done = self._step(advance_block_faults, n)
+                done = self._kernel.advance(n, True)
         if self._status[0] != L.STATUS_OK:
             t_bad = t0 + self._status[1] * self.dt
             idx = int(self._status[2])
@@ -284,22 +294,8 @@ class Simulator:
         return block
 
     def warm_up(self):
-        """Compile both kernels now (or load them from numba's cache), leaving the state as it
-        was. Without this, the first fault switched on compiles the fault kernel in the middle
-        of a run: seconds to minutes of stalled stream on a loaded machine. Call it before
-        handing out blocks: the output buffers are overwritten."""
-        saved = self.z.copy(), self.ang.copy(), self.drive.copy()
-        for kernel in (advance_block, advance_block_faults):
-            self._step(kernel, 1)
-            self.z[:], self.ang[:], self.drive[:] = saved
-        self._status[:] = 0
-
-    def _step(self, kernel, n):
-        return kernel(self.z, self.ang, self.drive, self.P, self.B, self.inv_mass, self.periods,
-                      self.limits, n, self.steps_per_sample, self.dt, self.W, self._out_probe,
-                      self._out_q, self._out_speed, self._out_angle, self._out_load,
-                      self._out_accel, self._kp_times, self._kp_count, self._work, self._ztmp,
-                      self._status)
+        """Nothing to prepare: the kernel is compiled at install (kernels.py). Kept so that
+        callers written for a JIT-compiled kernel keep working."""
 
     def _near_rub(self, n):
         """Whether the block's orbit came within reach of an active rub contact.

@@ -28,7 +28,7 @@ import numpy as np
 from scipy import optimize
 
 from . import layout as L
-from .kernels import bearing_force, bearing_tuples, generalized_forces
+from .kernels import bearing_force, generalized_forces
 
 
 ACCEPT_N = 1e-6      # largest residual (N, N m) accepted when roundoff keeps tol out of reach
@@ -102,7 +102,7 @@ def _deflection_for_load(force_y, bt, cage, max_deflection):
     if force_y == 0.0:
         return 0.0
     sign = -1.0 if force_y > 0 else 1.0    # an upward force needs the journal to sit low
-    lo = bt[2]                             # clearance: no force inside it
+    lo = bt[L.B_GAMMA]                     # clearance: no force inside it
     hi = lo + 1e-6
     while abs(_vertical_force(sign * hi, bt, cage)) < abs(force_y):
         hi = lo + 2 * (hi - lo)
@@ -124,7 +124,7 @@ def _support_sag(force_up, params, p):
 
 def chain_guess(params, max_deflection=1.0):
     """Equilibrium from statics and per-bearing inversion (exact for even N_b, zero cage phase)."""
-    Bt = bearing_tuples(params.bearing_table())
+    Bt = params.bearing_table()
     g = params['gravity']
     R = static_bearing_loads(params)
     cages = [params[f'bearing_{b}.cage_phase'] for b in (1, 2, 3, 4)]
