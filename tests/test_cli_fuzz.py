@@ -8,7 +8,8 @@ The cases are data: C(id, command prefix, the bad part, names the message may us
 subprocesses run a few at a time in one module fixture and each case is its own test; ROS node
 cases carry the ``ros`` mark and the whole module ``slow`` (about 250 cases: 9 min at load 10
 on 2 cores).
-Cases that fail today are kept out of this file until their command is fixed.
+A case that fails today stays in the file: KNOWN_FAILING gives it xfail(strict=True) and the
+reason, so it shows in every run and turns into a failure once its command is fixed.
 """
 import math
 import os
@@ -514,7 +515,23 @@ CASES = [
     C('fault-set-text', FAULT,
       'set bearing_1.inner_race_defect_depth deep', 'bearing_1.inner_race_defect_depth'),
     C('fault-set-unknown-key', FAULT, 'set bearing_9.crack 1', 'bearing_9.crack'),
+    # files given where a schedule, a bag or an output directory is expected
+    C('simulate-faults-missing', SIMULATE, '--faults {missing}', '--faults', '{missing}'),
+    C('simulate-faults-garbage', SIMULATE, '--faults {garbage}', '--faults', '{garbage}'),
+    C('simulate-faults-malformed', SIMULATE, '--faults {bad_yaml}', '--faults', '{bad_yaml}'),
+    C('simulate-faults-wrong-shape', SIMULATE, '--faults {wrong_yaml}', '--faults',
+      '{wrong_yaml}'),
+    C('reproduce-out-under-a-file', REPRODUCE, '--out {garbage}/r', '--out', '{garbage}'),
+    C('analyze-bag-empty-directory', '', 'dualrotor analyze {empty_dir} --out {out}/a',
+      '{empty_dir}'),
+    C('bag-info-strict-garbage', '', 'dualrotor bag info --strict {garbage}', '{garbage}'),
+    C('replay-topics-unknown', '', 'replay {bag} --topics /no_such_topic', '/no_such_topic'),
+    C('fault-schedule-directory', FAULT, '--schedule {empty_dir}', '--schedule',
+      '{empty_dir}'),
 ]
+# case id -> why it fails today (xfail, strict: a fixed command makes the run fail until the
+# entry goes). None at present: the last ones were fixed with their commands.
+KNOWN_FAILING = {}
 COMMANDS = {}
 for _case in CASES:
     COMMANDS.setdefault(_case.argv[0], []).append(_case)
@@ -636,7 +653,10 @@ def results(request, tmp_path_factory):
 
 
 def _param(case):
-    return pytest.param(case, id=case.id, marks=[pytest.mark.ros] if case.ros else [])
+    marks = [pytest.mark.ros] if case.ros else []
+    if case.id in KNOWN_FAILING:
+        marks.append(pytest.mark.xfail(strict=True, reason=KNOWN_FAILING[case.id]))
+    return pytest.param(case, id=case.id, marks=marks)
 
 
 @pytest.mark.parametrize('case', [_param(c) for c in CASES])
@@ -645,6 +665,11 @@ def test_bad_input_is_refused_in_one_line(case, results):
     problem = verdict(result)
     assert problem is None, (f"{' '.join(result['argv'])}: {problem} (exit {result['rc']})\n"
                              f"stderr:\n{result['stderr'][-3000:]}")
+
+
+def test_known_failing_cases_are_cases():
+    assert set(KNOWN_FAILING) <= {c.id for c in CASES}
+    assert len({c.id for c in CASES}) == len(CASES)
 
 
 def test_every_console_script_has_cases():
