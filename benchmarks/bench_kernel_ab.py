@@ -4,7 +4,8 @@
         [--set KEY=VALUE ...] [--rounds 40] [--blocks 10] [--block-samples 200]
 
 The other revision's `dualrotor_ros/model/` is taken from git (`git archive`) into a cache
-folder of its own (its compiled kernels are kept there), both simulators get the same
+folder of its own (its compiled kernels are kept there: a C kernel is built there, a numba
+one, before cf322fe, needs numba installed and is cached there), both simulators get the same
 parameters (this tree's loader: REV must take them, i.e. have the same parameter API) and are
 warmed up on the steady orbit. Then `--rounds` rounds each time `--blocks` blocks of each, in
 alternating order, and the figure is the median over the rounds of the per-round ratio of
@@ -13,13 +14,7 @@ within a minute (other guests on the host); a ratio taken within one round is im
 two runs taken a minute apart are not. The states of the two are compared at the end too: a
 change meant to keep the physics must leave only rounding differences.
 
-Measured 2026-12-15 on the 2-core development machine, S2 (10000/12000 r/min, the rig's
-default), 40 rounds of 10 blocks of 200 samples, against e45f191 (each ball's direction
-rotated from the one before): pairs of opposite balls sharing one rotation (this tree) take
-0.79x the time (quartiles 0.78-0.80; 1.28 ms against 1.63 ms a block); the positions agree to
-1e-17 m after 8.3 s. An A/A run (one revision in two copies) gives 1.00 (0.99-1.01).
-Not adopted, measured the same way: quarter turns too (-s, c) for N_b % 4 == 0, 0.98x more
-for 28 lines; the small-angle series cached while the speed is steady, 1.03x (slower).
+The figures measured with it, and how to repeat them: docs/performance.md.
 """
 import argparse
 import importlib
@@ -67,6 +62,10 @@ def revision_model(rev):
             raise SystemExit(f'bench_kernel_ab: cannot extract the model of {rev}: {exc}')
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
+    model = os.path.join(root, name)
+    if os.path.isdir(os.path.join(model, 'csrc')):
+        build = os.path.join(model, 'kernel_build.py')   # a C kernel: build it in its folder
+        subprocess.run((sys.executable, build, model), check=True, stdout=subprocess.DEVNULL)
     sys.path.insert(0, root)
     return name
 
@@ -83,6 +82,9 @@ def run(rev, scenario, overrides, rounds, blocks, block_samples):
     name = revision_model(rev)
     try:
         other = importlib.import_module(f'{name}.simulator').Simulator(params)
+    except ModuleNotFoundError as exc:
+        raise SystemExit(f'bench_kernel_ab: the model of {rev} needs {exc.name!r} (revisions '
+                         f'before the C kernel are numba: pip install numba==0.68.1)')
     except Exception as exc:   # noqa: BLE001 - an older API: say so in one line
         raise SystemExit(f'bench_kernel_ab: the model of {rev} does not take these parameters '
                          f'({type(exc).__name__}: {exc})')

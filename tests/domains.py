@@ -24,6 +24,7 @@ DOMAINS = {
     'test_rig_tools': (74, 150),                # DOMAIN, HOG_DOMAIN
     'test_rig_run': (75,),
     'bench_rig': (89,),
+    'bench_start': (95,),
     'test_recorder_live_rig': (90,),
     'test_simulate_vs_live': (91,),
     'test_bag_compat': (100,),
@@ -39,6 +40,9 @@ DOMAINS = {
     'test_fault_tool': (131,),
     'test_faults_live_rig': (132,),
     'test_cli_fuzz': tuple(range(140, 150)),
+    'test_node_shutdown': (151, 152, 153),       # shared rig, replay, rig cycles
+    'test_fleet': (170,),
+    'bench_fleet': (171,),
 }
 
 

@@ -25,7 +25,7 @@ FAULTS = {'bearing_1.inner_race_defect_depth': 5e-6, 'bearing_1.inner_race_defec
 
 def measure_kernel(params, block_samples, sim_seconds, repeats, warmup_seconds=0.3):
     t0 = time.perf_counter()
-    sim = Simulator(params)                  # loads (or compiles) the kernels
+    sim = Simulator(params)                  # static equilibrium, arrays for the kernel
     sim.advance(1)
     first_call = time.perf_counter() - t0
     # Time the steady orbit, not the start from rest: loaded balls cost more than idle ones.
@@ -108,7 +108,7 @@ def main(argv=None):
           f"{r['steps_per_cpu_second'] / 1e6:.2f} M steps per CPU second")
     print(f"baseline: solve_ivp DOP853 on the NumPy right-hand side, real-time factor "
           f"{r['baseline_real_time_factor']:.4f}")
-    print(f"speed-up: {r['speedup_vs_baseline']:.0f}x; first call (JIT load/compile) "
+    print(f"speed-up: {r['speedup_vs_baseline']:.0f}x; first block (simulator set-up included) "
           f"{r['first_call_s']:.2f} s")
     return 0
 

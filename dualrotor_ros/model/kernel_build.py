@@ -13,7 +13,7 @@ import sys
 import sysconfig
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-EXTENSION = 'dualrotor_ros.model._kernel'
+EXTENSION = 'dualrotor_ros.model._kernel'     # the library sits beside kernels.py
 SOURCES = ('kernel.c',)
 # Safe value-changing optimisations only: no 'finite math' (the divergence check must see
 # NaN and inf), no flush-to-zero. Contraction to FMA where the target has it.

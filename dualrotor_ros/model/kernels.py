@@ -11,7 +11,6 @@ block stepping, probes, keyphasor events, the exported API). Nothing allocates i
 foreign call that releases the GIL (ctypes does), so the ROS node's threads run meanwhile.
 """
 import ctypes
-import importlib.util
 import math
 import os
 
@@ -30,16 +29,11 @@ _REBUILD = ('rebuild it with `bash scripts/setup.sh` (or `pip install -e .` / `c
             'in the package folder)')
 
 
-def _library_path():
-    spec = importlib.util.find_spec(kernel_build.EXTENSION)
-    if spec is None or not spec.origin:
-        raise KernelLoadError(f'the compiled model kernel ({kernel_build.EXTENSION}) is not '
-                              f'installed: {_REBUILD}')
-    return spec.origin
-
-
-def _load():
-    path = _library_path()
+def load_library(path, sources=None):
+    """The kernel library at ``path``, its signatures declared; with ``sources`` (a model
+    folder holding csrc/) it must have been built from exactly those sources."""
+    if not os.path.isfile(path):
+        raise KernelLoadError(f'the compiled model kernel {path} is missing: {_REBUILD}')
     try:
         lib = ctypes.CDLL(path)
     except OSError as exc:
@@ -60,14 +54,18 @@ def _load():
     lib.dr_constants.restype = None
     lib.dr_source_hash.argtypes = ()
     lib.dr_source_hash.restype = ctypes.c_char_p
+    if sources is not None and lib.dr_source_hash().decode() != kernel_build.source_hash(sources):
+        raise KernelLoadError(f'the compiled model kernel {path} was built from other sources '
+                              f'than {os.path.join(sources, "csrc")}: {_REBUILD}')
+    return lib
+
+
+def _load():
+    here = os.path.dirname(os.path.abspath(__file__))
     # In a source tree (an editable install, a colcon symlink install) the sources sit beside
     # the library: a library older than them would run a model other than the one in the code.
-    if os.path.isdir(os.path.join(kernel_build.HERE, 'csrc')):
-        built = lib.dr_source_hash().decode()
-        if built != kernel_build.source_hash():
-            raise KernelLoadError(f'the compiled model kernel {path} was built from other '
-                                  f'sources than dualrotor_ros/model/csrc/: {_REBUILD}')
-    return lib
+    sources = here if os.path.isdir(os.path.join(here, 'csrc')) else None
+    return load_library(os.path.join(here, kernel_build.library_name()), sources)
 
 
 _LIB = _load()

@@ -97,7 +97,10 @@ class Simulator:
 
     def _describe(self):
         """Hand the kernel this simulator's arrays (again after P or B were replaced)."""
-        self._kernel = BlockKernel(
+        self._kernel = BlockKernel(**self._kernel_arrays())
+
+    def _kernel_arrays(self):
+        return dict(
             z=self.z, ang=self.ang, drive=self.drive, P=self.P, B=self.B,
             inv_mass=self.inv_mass, periods=self.periods, limits=self.limits, W=self.W,
             steps_per_sample=self.steps_per_sample, dt=self.dt, out_probe=self._out_probe,
