@@ -21,6 +21,8 @@ SUBCOMMANDS = {
     'analyze': ('dualrotor_ros.analysis.cli', 'analyse a recording (orbits, spectra, ...)'),
     'sweep': ('dualrotor_ros.studies.sweep', 'bifurcation, 2-D map and resonance sweeps'),
     'reproduce': ('dualrotor_ros.studies.reproduce', "regenerate the paper's figures"),
+    'campaign': ('dualrotor_ros.studies.campaign', 'many labelled fault runs from a spec'),
+    'fleet': ('dualrotor_ros.fleet', 'N rigs on one ROS graph, one namespace each'),
 }
 
 # Errors that carry a message meant for the user: (module, class). Looked up only after one was

@@ -508,21 +508,23 @@ def _append(path, columns, rows):
         f.flush()
 
 
-def _local_results(tasks, jobs):
+def _local_results(tasks, jobs, fn=None):
+    """fn(task) for every task (default run_task; campaigns pass theirs), as they finish."""
+    fn = fn or run_task
     if jobs <= 1:
         for t in tasks:
-            yield run_task(t)
+            yield fn(t)
         return
     # spawn: workers must not inherit the parent's threads (tqdm, Dask, numba).
     with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context('spawn')) as pool:
-        for fut in as_completed([pool.submit(run_task, t) for t in tasks]):
+        for fut in as_completed([pool.submit(fn, t) for t in tasks]):
             yield fut.result()
 
 
-def _dask_results(tasks, scheduler):
+def _dask_results(tasks, scheduler, fn=None):
     from dask.distributed import Client, as_completed as dask_completed
     with Client(scheduler) as client:
-        futures = client.map(run_task, tasks, pure=False)
+        futures = client.map(fn or run_task, tasks, pure=False)
         for fut in dask_completed(futures):
             yield fut.result()
 
