@@ -34,6 +34,7 @@ from std_msgs.msg import String
 
 from dualrotor_ros import faults as F
 from dualrotor_ros import topics as T
+from dualrotor_ros.fleet import NAMESPACE_HELP, namespaced_argv
 
 
 # The first defect or rub switches the rig to its fault kernel: loaded from numba's cache, or
@@ -134,7 +135,8 @@ class FaultTool(Node):
 
     def __init__(self, rig_name):
         super().__init__('fault')
-        self.rig = rig_name if rig_name.startswith('/') else '/' + rig_name
+        self.rig = rig_name if rig_name.startswith('/') else \
+            self.get_namespace().rstrip('/') + '/' + rig_name
         self.get_client = self.create_client(GetParameters, f'{self.rig}/get_parameters')
         self.set_client = self.create_client(SetParametersAtomically,
                                              f'{self.rig}/set_parameters_atomically')
@@ -342,7 +344,8 @@ def build_parser():
                    help='YAML fault schedule to run on the rig clock (config/faults/*.yaml)')
     p.add_argument('--relative', action='store_true',
                    help='schedule times count from the rig time when the tool starts')
-    p.add_argument('--node', default='rig', help='rig node name (default rig)')
+    p.add_argument('--node', default='rig', help='rig node name (default rig, in --namespace)')
+    p.add_argument('--namespace', metavar='NS', help=NAMESPACE_HELP)
     p.add_argument('--timeout', type=float, default=10.0,
                    help='wait for the rig services and clock, s (default 10; the answer to a '
                         f'set may take up to {ANSWER_TIMEOUT_S:g} s when the rig loads its fault '
@@ -397,7 +400,7 @@ def _check_args(a):
 
 
 def main(args=None):
-    argv = sys.argv if args is None else args
+    argv = namespaced_argv(args, 'fault')
     parser = build_parser()
     a = parser.parse_args(rclpy.utilities.remove_ros_args(argv)[1:])
     schedule = None

@@ -48,6 +48,7 @@ from std_msgs.msg import Float64
 from dualrotor_ros import topics as T
 from dualrotor_ros.bag import msgdefs
 from dualrotor_ros.nodes.bag_ros import message_class, subscription_qos
+from dualrotor_ros.fleet import namespaced_argv
 from dualrotor_ros.nodes.intake import Intake
 from dualrotor_ros.nodes.lifecycle import run_node
 from dualrotor_ros.nodes.node_help import print_help_if_asked
@@ -423,7 +424,7 @@ def print_url(node, stop):
 
 
 def main(args=None):
-    argv = list(sys.argv if args is None else args)
+    argv = namespaced_argv(args, 'foxglove_server')   # --namespace NS: that rig and NS/clock
     if print_help_if_asked(argv, __doc__):
         return 0
     # The shared life cycle: bad --params-file / ROS arguments and bad settings are one line;

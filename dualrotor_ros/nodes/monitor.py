@@ -27,6 +27,7 @@ from sensor_msgs.msg import JointState
 from dualrotor_ros import topics as T
 from dualrotor_ros import units
 from dualrotor_ros.cliargs import float_in_range, int_in_range
+from dualrotor_ros.fleet import NAMESPACE_HELP, namespaced_argv
 from dualrotor_ros.nodes.lifecycle import ArgumentError, check_ros_arguments, init_rclpy
 from dualrotor_ros.nodes.node_help import plain_arguments
 
@@ -92,7 +93,7 @@ class Monitor(Node):
 
 
 def main(args=None):
-    argv = sys.argv if args is None else args
+    argv = namespaced_argv(args, 'monitor')
     p = argparse.ArgumentParser(prog='monitor', description=__doc__.split('\n\n')[0])
     p.add_argument('--window', type=float_in_range(1e-3, 3600.0, unit='s'), default=1.0,
                    help='analysis window, rig seconds (of the vibration node it hosts, if any)')
@@ -100,6 +101,7 @@ def main(args=None):
                    help='refresh period, wall seconds')
     p.add_argument('--count', type=int_in_range(0, 10 ** 9), default=0,
                    help='exit after N dashboards (0: never)')
+    p.add_argument('--namespace', metavar='NS', help=NAMESPACE_HELP)
     p.add_argument('--plain', action='store_true',
                    help='append dashboards instead of redrawing (default when not a terminal)')
     # plain_arguments, not rclpy's remove_ros_args: that parses (and raises on) params files.

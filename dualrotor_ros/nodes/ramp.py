@@ -45,6 +45,7 @@ from dualrotor_ros import topics as T
 from dualrotor_ros.cliargs import (YamlFileError, existing_file, float_in_range, load_yaml_file,
                                    positive_float)
 from dualrotor_ros.units import RAD_S_PER_RPM, RPM_PER_RAD_S
+from dualrotor_ros.fleet import NAMESPACE_HELP, namespaced_argv
 
 
 class ProfileError(ValueError):
@@ -299,6 +300,7 @@ def build_parser():
     p = argparse.ArgumentParser(prog='ramp', description=__doc__.split('\n\n')[0])
     speed = float_in_range(0.0, MAX_RPM, unit='r/min')
     p.add_argument('--rotor', choices=T.ROTORS, default='inner')
+    p.add_argument('--namespace', metavar='NS', help=NAMESPACE_HELP)
     p.add_argument('--from-rpm', type=speed, help='start speed (default: the current speed)')
     p.add_argument('--to-rpm', type=speed, help='final speed, r/min')
     p.add_argument('--coast-down', action='store_true', help='ramp down to rest (--to-rpm 0)')
@@ -345,7 +347,7 @@ def steps_from_args(a):
 
 
 def main(args=None):
-    argv = sys.argv if args is None else args
+    argv = namespaced_argv(args, 'ramp')
     a = build_parser().parse_args(rclpy.utilities.remove_ros_args(argv)[1:])
     try:
         steps = steps_from_args(a)

@@ -602,7 +602,8 @@ def start(node, stop):
 
 
 def main(args=None):
-    return run_node('rig', Rig, args,
+    from dualrotor_ros.fleet import namespaced_argv   # the clock follows the namespace
+    return run_node('rig', Rig, namespaced_argv(args, 'rig'),
                     errors=(ParameterError, S.StreamConfigError, StaticSolveError),
                     on_start=start)
 
