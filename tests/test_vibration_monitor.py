@@ -1,7 +1,8 @@
 """The vibration node and the monitor on the live rig (real processes, real DDS).
 
 vibration/* against what this test computes itself from the blocks and keyphasors it receives
-reliably (window cut here, nx_vectors per probe) and against geometry (the y probe sits 90 deg
+reliably (window cut here; 1X by a plain least-squares fit written below, not the project's
+analysis code) and against geometry (the y probe sits 90 deg
 after the x probe in the direction of rotation, so its 1X lag is 90 deg more in forward whirl);
 orbit/* are the probe samples themselves. The monitor prints exactly the vibration node's
 numbers, hosts a vibration node itself when none runs, and stops on SIGINT without a traceback
@@ -21,7 +22,6 @@ from sensor_msgs.msg import JointState
 from bagtools import REPO, ros_env, script
 from test_rig_support import Probe, RigProcess, block_samples, stamp_ns
 from dualrotor_ros import topics as T
-from dualrotor_ros.analysis.vectors import nx_vectors
 
 DOMAIN = 112
 PERIOD_NS = 100_000    # 10 kHz
@@ -97,6 +97,28 @@ def window_here(probe, end_ns, span_ns):
     return t[keep] * 1e-9, x[keep]
 
 
+def one_x(t, x, kp, other_hz):
+    """(pk-pk amplitude, phase lag deg) of each column's 1X against the keyphasor.
+
+    At constant speed the shaft angle is 2 pi (t - t0) / T with t0, T the least-squares line
+    through the keyphasor instants (the angle is 0 at a pulse). One least-squares fit over the
+    window: DC and orders 1-4 of both rotors' speeds. The 1X term a cos + b sin peaks at
+    atan2(b, a) after the pulse: that angle is the lag."""
+    kp = kp[(kp >= t[0]) & (kp <= t[-1])]
+    k = np.arange(len(kp))
+    period, t0 = np.polyfit(k, kp, 1)
+    columns = [np.ones_like(t)]
+    for f in other_hz:
+        for m in range(1, 5):
+            columns += [np.cos(2 * np.pi * m * f * t), np.sin(2 * np.pi * m * f * t)]
+    theta = 2 * np.pi * (t - t0) / period
+    for m in range(1, 5):
+        columns += [np.cos(m * theta), np.sin(m * theta)]
+    coef, *_ = np.linalg.lstsq(np.column_stack(columns), x, rcond=None)
+    a, b = coef[-8], coef[-7]          # cos(theta), sin(theta)
+    return 2 * np.hypot(a, b), np.degrees(np.arctan2(b, a)) % 360
+
+
 def test_vibration_numbers_match_an_independent_computation(rig, vibration):
     _, probe = rig
     probe.clear()
@@ -117,12 +139,15 @@ def test_vibration_numbers_match_an_independent_computation(rig, vibration):
     names = list(direct.name)
     assert names[:2] == ['inner_disk_x', 'inner_disk_y'] and len(names) == x.shape[1]
     np.testing.assert_allclose(direct.position, np.ptp(x, axis=0), rtol=0.05)
+    kps = {rotor: np.array([stamp_ns(m) for _, m in probe.received.get(T.KEYPHASOR[rotor])])
+           * 1e-9 for rotor in T.ROTORS}
+    speeds = {rotor: 1.0 / np.median(np.diff(kp)) for rotor, kp in kps.items()}
+    assert speeds['inner'] * 60 == pytest.approx(10000.0, rel=1e-3)   # S2 at steady speed
     for rotor in T.ROTORS:
-        kp = np.array([stamp_ns(m) for _, m in probe.received.get(T.KEYPHASOR[rotor])]) * 1e-9
+        amp_m, lag_deg = one_x(t, x, kps[rotor], [f for r, f in speeds.items() if r != rotor])
         for i in range(len(names)):
-            amp_um, lag_deg = nx_vectors(t, x[:, i], kp).mean_vector()
-            assert vectors[rotor].position[i] * 1e6 == pytest.approx(amp_um, rel=0.05)
-            diff = (math.degrees(vectors[rotor].velocity[i]) - lag_deg + 180) % 360 - 180
+            assert vectors[rotor].position[i] == pytest.approx(amp_m[i], rel=0.05), names[i]
+            diff = (math.degrees(vectors[rotor].velocity[i]) - lag_deg[i] + 180) % 360 - 180
             assert abs(diff) < 5.0, (rotor, names[i])
     # Geometry: forward whirl at the inner disk, 1X of the inner rotor: y lags x by 90 deg.
     lag_x, lag_y = vectors['inner'].velocity[0], vectors['inner'].velocity[1]
