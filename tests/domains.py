@@ -40,6 +40,7 @@ DOMAINS = {
     'test_fault_tool': (131,),
     'test_faults_live_rig': (132,),
     'test_cli_fuzz': tuple(range(140, 150)),
+    'test_rig_rates': (162, 163),               # real_time_factor 0, 20 kHz
     'test_node_shutdown': (151, 152, 153),       # shared rig, replay, rig cycles
     'test_fleet': (170,),
     'bench_fleet': (171,),
