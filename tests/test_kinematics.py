@@ -10,7 +10,7 @@ import os
 import pytest
 import yaml
 
-from dualrotor_ros.model.kinematics import all_bearing_frequencies, bearing_frequencies
+from dualrotor_ros.model.bearing import all_bearing_frequencies, bearing_frequencies
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 RPM = 2 * math.pi / 60

@@ -77,3 +77,18 @@ def test_kernel_arrays_of_the_wrong_kind_are_refused():
         kernels.BlockKernel(**dict(sim._kernel_arrays(), z=np.zeros(L.N_STATE, dtype=np.float32)))
     with pytest.raises(ValueError, match='n_samples'):
         sim._kernel.advance(sim.max_block_samples + 1, False)
+
+
+def test_a_copied_simulator_steps_its_own_arrays():
+    import copy
+    from dualrotor_ros.model.simulator import Simulator
+    sim = Simulator(load_parameters('S2'))
+    sim.advance(100)
+    twin = copy.deepcopy(sim)
+    assert np.array_equal(sim.advance(200).probe, twin.advance(200).probe)
+    z = twin.z.copy()
+    sim.advance(50)                    # the original moves on; the copy must not
+    assert np.array_equal(twin.z, z) and not np.array_equal(sim.z, z)
+    fresh = Simulator(sim.params)
+    fresh.advance(300)
+    assert np.array_equal(twin.advance(50).probe, fresh.advance(50).probe)   # samples 300-349

@@ -5,7 +5,7 @@ structure at its resonances. Band-passing around those resonances and taking the
 the analytic signal (Hilbert transform) recovers the impact rate: the envelope spectrum shows
 lines at BPF_i, BPF_o, 2 BSF or the cage frequency, with sidebands at the modulating speed
 (docs/instruments.md). Kinematic frequencies of all four bearings come from
-``model.kinematics`` at the recording's speeds and geometry (rig_info), bearing 3 with both
+``model.bearing`` at the recording's speeds and geometry (rig_info), bearing 3 with both
 rings turning.
 
 Amplitudes are the envelope's zero-to-peak line amplitudes in the channel's own unit (m/s^2
@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.signal as sps
 
-from ..model.kinematics import BEARINGS, LINE_LABELS, all_bearing_frequencies
+from ..model.bearing import BEARINGS, LINE_LABELS, all_bearing_frequencies
 from .errors import AnalysisError
 
 # A marked line counts as present at this many local floors. The floor is the lower quartile

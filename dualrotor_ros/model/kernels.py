@@ -18,6 +18,7 @@ import numpy as np
 
 from . import layout as L
 from . import kernel_build
+from .bearing import ROLLER_POINT_DEFLECTION
 
 
 class KernelLoadError(RuntimeError):
@@ -99,14 +100,17 @@ def _check_layout():
 _check_layout()
 
 
-def _constants():
+def _check_constants():
     out = np.zeros(2)
     _LIB.dr_constants(out.ctypes.data)
-    return float(out[0]), float(out[1])
+    if out[0] != ROLLER_POINT_DEFLECTION:
+        raise KernelLoadError(f'the compiled model kernel has ROLLER_POINT_DEFLECTION = {out[0]!r} '
+                              f'm, bearing.py {ROLLER_POINT_DEFLECTION!r} m: {_REBUILD}')
+    return float(out[1])
 
 
-# The contact laws' constants as the kernel has them (csrc/contact.h): m and m/s.
-ROLLER_POINT_DEFLECTION, RUB_SLIP_SPEED = _constants()
+# The rub friction's smoothing speed as the kernel has it (csrc/contact.h), m/s.
+RUB_SLIP_SPEED = _check_constants()
 
 
 def _array(a, dtype, shape, name):

@@ -14,7 +14,7 @@ import numpy as np
 from scipy import linalg, optimize
 
 from . import layout as L
-from .reference import contact_stiffness
+from .bearing import contact_stiffness, element_stiffness
 from .statics import static_equilibrium
 from dualrotor_ros.units import RAD_S_PER_RPM as RPM
 
@@ -22,7 +22,7 @@ from dualrotor_ros.units import RAD_S_PER_RPM as RPM
 def bearing_tangent_stiffness(params, b, delta, n_cage=64):
     """2x2 tangent stiffness of bearing b at deflection delta, averaged over the cage angle."""
     nb = params[f'bearing_{b}.n_balls']
-    cb = params.contact_stiffness(b)
+    cb = contact_stiffness(params, b)
     gamma = params[f'bearing_{b}.clearance']
     n = params[f'bearing_{b}.contact_exponent']
     K = np.zeros((2, 2))
@@ -30,7 +30,7 @@ def bearing_tangent_stiffness(params, b, delta, n_cage=64):
         th = cage + 2 * np.pi * np.arange(nb) / nb
         c, s = np.cos(th), np.sin(th)
         d = delta[0] * c + delta[1] * s - gamma
-        k = np.where(d > 0, contact_stiffness(cb, n, np.maximum(d, 0.0)), 0.0)
+        k = np.where(d > 0, element_stiffness(cb, n, np.maximum(d, 0.0)), 0.0)
         kxy = np.sum(k * c * s)
         K += np.array([[np.sum(k * c * c), kxy], [kxy, np.sum(k * s * s)]])
     return K / n_cage

@@ -18,6 +18,7 @@ import numpy as np
 import yaml
 
 from . import layout as L
+from .bearing import BODIES, cage_fractions, contact_stiffness
 
 BETA_REFERENCE_ECCENTRICITY = 50e-6   # m, the e in beta = alpha e^2 / (k + alpha e^2) [P]
 
@@ -275,19 +276,14 @@ def stiffest_contact(values):
     unbalance = max(v[f'rotor_{r}.mass'] * v[f'rotor_{r}.eccentricity']
                     for r in ('inner', 'outer')) * v['drive.max_speed'] ** 2
     load = max((v['rotor_inner.mass'] + v['rotor_outer.mass']) * v['gravity'] + unbalance, 1.0)
-    bodies = {1: ('rotor_inner.mass', 'pedestal_1.mass'),
-              2: ('rotor_inner.mass', 'pedestal_2.mass'),
-              3: ('rotor_inner.mass', 'rotor_outer.mass'),
-              4: ('rotor_outer.mass', 'pedestal_4.mass')}
     worst, where = 0.0, ''
     for b in (1, 2, 3, 4):
         n = v[f'bearing_{b}.contact_exponent']
-        c = (v[f'bearing_{b}.contact_stiffness'] if n == 1.5
-             else v[f'bearing_{b}.roller_contact_stiffness'])
+        c = contact_stiffness(v, b)
         nb = v[f'bearing_{b}.n_balls']
         s = sum(max(math.cos(2 * math.pi * j / nb), 0.0) ** (n + 1) for j in range(nb))
         k = n * (c * s) ** (1.0 / n) * load ** ((n - 1.0) / n)
-        m_a, m_b = (v[key] for key in bodies[b])
+        m_a, m_b = (v[f'{body}.mass'] for body in BODIES[b])
         omega = 2.0 * math.sqrt(k * (1.0 / m_a + 1.0 / m_b))
         if omega > worst:
             worst, where = omega, f'bearing_{b}, about {omega / (2 * math.pi):.0f} Hz'
@@ -401,12 +397,6 @@ class ModelParameters:
             P[base + L.R_RADIUS] = v[f'{ring}.radius']
         return P
 
-    def cage_factor(self, b):
-        """r_i / (r_i + r_o) of bearing b (1..4)."""
-        ri = self[f'bearing_{b}.inner_race_radius']
-        ro = self[f'bearing_{b}.outer_race_radius']
-        return ri / (ri + ro)
-
     def bearing_table(self, freeze_cage=False):
         """The kernel's bearing table B (4 x N_B_COLS).
 
@@ -418,8 +408,6 @@ class ModelParameters:
         B = np.zeros((L.N_BEARINGS, L.N_B_COLS))
         for row, b in enumerate((1, 2, 3, 4)):
             nb = self[f'bearing_{b}.n_balls']
-            ri = self[f'bearing_{b}.inner_race_radius']
-            ro = self[f'bearing_{b}.outer_race_radius']
             B[row, L.B_NB] = nb
             B[row, L.B_CB] = self.contact_stiffness(b)
             B[row, L.B_GAMMA] = self[f'bearing_{b}.clearance']
@@ -439,22 +427,12 @@ class ModelParameters:
             B[row, L.B_DEFECT] = float(B[row, L.B_DI_DEPTH] > 0.0 or B[row, L.B_DO_DEPTH] > 0.0)
             if freeze_cage:
                 continue
-            # Signed ring speeds (about +z): rotor II turns with drive.outer_direction.
-            direction = self['drive.outer_direction']
-            if b in (1, 2):
-                B[row, L.B_CAGE_I] = ri / (ri + ro)
-            elif b == 3:
-                B[row, L.B_CAGE_I] = ri / (ri + ro)
-                B[row, L.B_CAGE_II] = direction * ro / (ri + ro)
-            else:
-                B[row, L.B_CAGE_II] = direction * ri / (ri + ro)
+            B[row, L.B_CAGE_I], B[row, L.B_CAGE_II] = cage_fractions(self, b)
         return B
 
     def contact_stiffness(self, b):
         """The stiffness of bearing b's force law: ball (N/m^1.5) or roller (N/m^(10/9))."""
-        if self[f'bearing_{b}.contact_exponent'] == 1.5:
-            return self[f'bearing_{b}.contact_stiffness']
-        return self[f'bearing_{b}.roller_contact_stiffness']
+        return contact_stiffness(self, b)
 
     def mass_vector(self):
         v = self._values

@@ -11,6 +11,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from . import layout as L
+from .bearing import RINGS, contact_stiffness, element_force
 
 
 @dataclass(frozen=True)
@@ -25,29 +26,6 @@ class SpeedProfile:
         w0 = np.asarray(self.omega0, dtype=float)
         a = np.asarray(self.accel, dtype=float)
         return w0 * t + 0.5 * a * t * t, w0 + a * t, a
-
-
-ROLLER_POINT_DEFLECTION = 0.1e-6    # m, the crowned roller's point-contact start (faults.md)
-
-
-def contact_force(cb, n, d):
-    """Element force C d^n (ball) or the roller's 10/9 law continued below d0, d >= 0."""
-    if n == 1.5:
-        return cb * d ** 1.5
-    d0 = ROLLER_POINT_DEFLECTION
-    x = np.minimum(d / d0, 1.0)
-    point = cb * d0 ** (10 / 9) * x * (16 / 9 * np.sqrt(x) - 7 / 9 * x)
-    return np.where(d < d0, point, cb * d ** (10 / 9))
-
-
-def contact_stiffness(cb, n, d):
-    """d(force)/d(deflection) of one element, d >= 0 (0 out of contact)."""
-    if n == 1.5:
-        return 1.5 * cb * np.sqrt(d)
-    d0 = ROLLER_POINT_DEFLECTION
-    x = np.minimum(d / d0, 1.0)
-    point = cb * d0 ** (1 / 9) * (24 / 9 * np.sqrt(x) - 14 / 9 * x)
-    return np.where(d < d0, point, 10 / 9 * cb * np.maximum(d, d0) ** (1 / 9))
 
 
 class ReferenceModel:
@@ -66,12 +44,11 @@ class ReferenceModel:
             n = params[f'bearing_{b}.contact_exponent']
             # Cage angle = (r_i Phi_inner ring + r_o Phi_outer ring) / (r_i + r_o) + phase with
             # signed ring angles (docs/model.md §3); which rotor carries which ring:
-            rings = {1: ('I', None), 2: ('I', None), 3: ('I', 'II'), 4: ('II', None)}[b]
+            rings = RINGS[b]
             self.bearings.append(dict(
                 offsets=2 * np.pi * np.arange(nb) / nb, rings=rings, ri=ri, ro=ro,
                 phase=params[f'bearing_{b}.cage_phase'],
-                Cb=(params[f'bearing_{b}.contact_stiffness'] if n == 1.5
-                    else params[f'bearing_{b}.roller_contact_stiffness']),
+                Cb=contact_stiffness(params, b),
                 gamma=params[f'bearing_{b}.clearance'], n=n,
                 defects=[(params[f'bearing_{b}.{race}_defect_depth'],
                           params[f'bearing_{b}.{race}_defect_width'],
@@ -143,7 +120,7 @@ class ReferenceModel:
         F = np.zeros((4, 2))
         for b, bb in enumerate(self.bearings):
             d, th = self.ball_deflections(b, D[b], cages[b], t)
-            f = contact_force(bb['Cb'], bb['n'], d)
+            f = element_force(bb['Cb'], bb['n'], d)
             F[b] = -np.sum(f * np.cos(th)), -np.sum(f * np.sin(th))
         return F
 
@@ -247,7 +224,7 @@ class ReferenceModel:
         for b, bb in enumerate(self.bearings):
             d, th = self.ball_deflections(b, D[b], cages[b])
             wc = speeds[b]
-            f = contact_force(bb['Cb'], bb['n'], d)
+            f = element_force(bb['Cb'], bb['n'], d)
             power += wc * np.sum(f * (-D[b][0] * np.sin(th) + D[b][1] * np.cos(th)))
         return power
 

@@ -99,6 +99,17 @@ class Simulator:
         """Hand the kernel this simulator's arrays (again after P or B were replaced)."""
         self._kernel = BlockKernel(**self._kernel_arrays())
 
+    def __getstate__(self):
+        # The kernel's description holds raw pointers: a copy (deepcopy, pickle) describes
+        # its own arrays again.
+        state = self.__dict__.copy()
+        state.pop('_kernel', None)
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._describe()
+
     def _kernel_arrays(self):
         return dict(
             z=self.z, ang=self.ang, drive=self.drive, P=self.P, B=self.B,
@@ -248,9 +259,11 @@ class Simulator:
         drive = self.drive.copy()
         self._build_tables()
         self._describe()
-        self.drive[:] = drive
-        self.set_speed_ratio(new['drive.speed_ratio'])
-        self.set_max_acceleration(new['drive.max_acceleration'])
+        self.drive[:] = drive       # speeds, targets and a ramp's rate carry on
+        if 'drive.speed_ratio' in changes:
+            self.set_speed_ratio(new['drive.speed_ratio'])
+        if 'drive.max_acceleration' in changes:
+            self.set_max_acceleration(new['drive.max_acceleration'])
         self.instruments.update(new)
 
     # -- stepping --------------------------------------------------------------------------

@@ -31,6 +31,7 @@ from dualrotor_ros.analysis.chaos import laminar_phases
 from dualrotor_ros.analysis.orbit import orbit
 from dualrotor_ros.analysis.spectra import amplitude_spectrum
 from dualrotor_ros.analysis.waterfall import waterfall
+from dualrotor_ros.model.bearing import bearing_frequencies
 from dualrotor_ros.model import Simulator, load_parameters, load_scenarios
 from dualrotor_ros.model.linear import _bearing_kinematics, linearise
 from dualrotor_ros.units import RAD_S_PER_RPM, UM_PER_M
@@ -154,12 +155,12 @@ def _map(fn, items, jobs):
         return list(pool.map(fn, items))
 
 
-def vc_orders(params):
-    """VC orders (multiples of the inner-rotor speed) at the 1.2 speed ratio: bearings 1/2, 3, 4."""
-    c = {b: params.cage_factor(b) for b in (1, 2, 3, 4)}
-    n = {b: params[f'bearing_{b}.n_balls'] for b in (1, 2, 3, 4)}
-    return {'VC 1/2': n[1] * c[1], 'VC 3': n[3] * (c[3] + (1 - c[3]) * 1.2),
-            'VC 4': n[4] * c[4] * 1.2}
+def vc_orders(params, speed_ratio=1.2):
+    """VC orders (multiples of the inner-rotor speed) with the outer rotor at ``speed_ratio``
+    times it (the paper's 1.2): bearings 1/2, 3, 4."""
+    vc = {b: bearing_frequencies(params, b, 2 * np.pi, 2 * np.pi * speed_ratio).vc_hz
+          for b in (1, 3, 4)}
+    return {'VC 1/2': vc[1], 'VC 3': vc[3], 'VC 4': vc[4]}
 
 
 # -- Figs 4-5: S1 low-speed varying compliance ----------------------------------------------

@@ -36,6 +36,7 @@ import numpy as np
 
 from dualrotor_ros.analysis.poincare import classify_motion
 from dualrotor_ros.cliargs import finite_float, float_in_range, int_in_range, writable_dir
+from dualrotor_ros.model.bearing import BEARINGS, bearing_frequencies
 from dualrotor_ros.model import ParameterError, SimulationDiverged, Simulator, load_parameters
 from dualrotor_ros.model import load_scenarios
 from dualrotor_ros.model.statics import StaticSolveError
@@ -261,12 +262,9 @@ def forcing_commensurate(params, tol=1e-6, max_den=1000):
     f_i = params['drive.inner_speed'] / (2 * math.pi)
     f_ii = params['drive.outer_speed'] / (2 * math.pi)
     t_eq, _, _ = equivalent_period(f_i, f_ii)
-    for b in (1, 2, 3, 4):
-        c = params.cage_factor(b)
-        f_ring_o = f_ii if b == 3 else 0.0
-        f_ring_i = f_ii if b == 4 else f_i
-        f_vc = params[f'bearing_{b}.n_balls'] * (c * f_ring_i + (1 - c) * f_ring_o)
-        m = f_vc * t_eq
+    for b in BEARINGS:
+        m = bearing_frequencies(params, b, params['drive.inner_speed'],
+                                params['drive.outer_speed']).vc_hz * t_eq
         if abs(m - round(m)) > tol * max(1.0, m):
             return False
     return True

@@ -1,4 +1,13 @@
-"""Kinematic frequencies of the four ball bearings with both rings turning (docs/model.md §3).
+"""One rolling-element bearing of the model, in one place (docs/model.md §3, docs/faults.md).
+
+Which bodies a bearing joins and which carry its rings (``BODIES``, ``RINGS``), how fast its cage
+turns (``cage_fractions``, ``bearing_frequencies``), which stiffness its contact law takes
+(``contact_stiffness``), the element law in NumPy form (``element_force``,
+``element_stiffness``: the reference model and the linearisation use it; the C kernel has its own
+form in csrc/contact.h, and the tests hold the two against each other) and its kinematic
+defect frequencies.
+
+Kinematic frequencies of the four ball bearings with both rings turning:
 
 The model's rolling law (zero contact angle, no slip): a ball touches the inner race at radius
 r_i and the outer race at r_o, so the cage turns at f_c = (r_i f_i + r_o f_o) / (r_i + r_o)
@@ -24,9 +33,63 @@ ring's speed (sidebands BPF_i +- k f_i); likewise an outer-race defect on a turn
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 BEARINGS = (1, 2, 3, 4)
 # (inner ring, outer ring) carriers: 'I', 'II' or None (fixed in space).
 RINGS = {1: ('I', None), 2: ('I', None), 3: ('I', 'II'), 4: ('II', None)}
+# (body of the inner ring, body of the outer ring), by parameter prefix.
+BODIES = {1: ('rotor_inner', 'pedestal_1'), 2: ('rotor_inner', 'pedestal_2'),
+          3: ('rotor_inner', 'rotor_outer'), 4: ('rotor_outer', 'pedestal_4')}
+BALL_EXPONENT = 1.5          # Hertz point contact; 10/9 is the roller's line contact
+# A crowned roller touches as a point before its contact spreads over the roller length: below
+# this deflection (m) the 10/9 law is continued by u [16/9 x^1.5 - 7/9 x^2], x = d / d0, which
+# meets it with value and slope at d0 and keeps the curvature integrable at first contact.
+# csrc/contact.h has the same number (kernels.py refuses a library with another).
+ROLLER_POINT_DEFLECTION = 0.1e-6
+
+
+def contact_stiffness(params, b):
+    """The stiffness of bearing b's contact law: ball (N/m^1.5) or roller (N/m^(10/9))."""
+    if params[f'bearing_{b}.contact_exponent'] == BALL_EXPONENT:
+        return params[f'bearing_{b}.contact_stiffness']
+    return params[f'bearing_{b}.roller_contact_stiffness']
+
+
+def cage_fractions(params, b):
+    """(k_I, k_II) with d(cage angle) = k_I dPhi_I + k_II dPhi_II, Phi the rotor angles as the
+    drive turns them (magnitudes): the cage turns at (r_i w_inner ring + r_o w_outer ring) /
+    (r_i + r_o), rotor II's rings with the sign of ``drive.outer_direction``."""
+    ri = params[f'bearing_{b}.inner_race_radius']
+    ro = params[f'bearing_{b}.outer_race_radius']
+    share = {'I': 0.0, 'II': 0.0}
+    inner, outer = RINGS[b]
+    share[inner] += ri / (ri + ro)
+    if outer:
+        share[outer] += ro / (ri + ro)
+    return share['I'], _param(params, 'drive.outer_direction', 1) * share['II']
+
+
+def element_force(cb, n, d):
+    """Element force C d^n (ball) or the roller's 10/9 law continued below d0, for d >= 0."""
+    if n == BALL_EXPONENT:
+        return cb * d ** 1.5
+    d0 = ROLLER_POINT_DEFLECTION
+    x = np.minimum(d / d0, 1.0)
+    point = cb * d0 ** (10 / 9) * x * (16 / 9 * np.sqrt(x) - 7 / 9 * x)
+    return np.where(d < d0, point, cb * d ** (10 / 9))
+
+
+def element_stiffness(cb, n, d):
+    """d(force)/d(deflection) of one element, d >= 0 (0 out of contact)."""
+    if n == BALL_EXPONENT:
+        return 1.5 * cb * np.sqrt(d)
+    d0 = ROLLER_POINT_DEFLECTION
+    x = np.minimum(d / d0, 1.0)
+    point = cb * d0 ** (1 / 9) * (24 / 9 * np.sqrt(x) - 14 / 9 * x)
+    return np.where(d < d0, point, 10 / 9 * cb * np.maximum(d, d0) ** (1 / 9))
+
+
 LINES = ('cage', 'bpfi', 'bpfo', 'bsf', 'ball', 'vc')
 LINE_LABELS = {'cage': 'FTF (cage)', 'bpfi': 'BPFI', 'bpfo': 'BPFO', 'bsf': 'BSF',
                'ball': '2 BSF (ball defect)', 'vc': 'VC'}
