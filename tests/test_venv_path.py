@@ -35,6 +35,8 @@ def test_dualrotor_venv_moves_the_scripts(tmp_path):
 
 
 def test_no_test_or_benchmark_hard_codes_the_venv():
+    # the repository's own .venv spelled out other than as the DUALROTOR_VENV fallback (a fresh
+    # clone's .venv is that clone's business)
     offenders = []
     for folder in ('tests', 'benchmarks'):
         for name in sorted(os.listdir(os.path.join(REPO, folder))):
@@ -42,6 +44,7 @@ def test_no_test_or_benchmark_hard_codes_the_venv():
                 continue
             with open(os.path.join(REPO, folder, name), encoding='utf-8') as f:
                 for number, line in enumerate(f, 1):
-                    if "'.venv', 'bin'" in line or '".venv", "bin"' in line:
+                    if ("REPO, '.venv'" in line or 'REPO, ".venv"' in line) and \
+                            'DUALROTOR_VENV' not in line:
                         offenders.append(f'{folder}/{name}:{number}')
     assert not offenders
