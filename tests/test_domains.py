@@ -17,8 +17,12 @@ def literal_domain_ids(path):
         if isinstance(node, ast.Assign):
             names = [t.id for t in node.targets if isinstance(t, ast.Name)]
             if any('DOMAIN' in n.upper() for n in names):
+                # An index into the table (DOMAINS['x'][0]) is not an id.
+                indices = {id(s.slice) for s in ast.walk(node.value)
+                           if isinstance(s, ast.Subscript)}
                 found |= {c.value for c in ast.walk(node.value)
-                          if isinstance(c, ast.Constant) and type(c.value) is int}
+                          if isinstance(c, ast.Constant) and type(c.value) is int
+                          and id(c) not in indices}
     return found
 
 
@@ -47,5 +51,6 @@ def test_literal_ids_in_tests_and_benchmarks_do_not_clash():
 def test_the_scan_sees_the_forms_in_use(tmp_path):
     # The check above can only fail if the scan finds ids; make sure it reads each form.
     src = tmp_path / 'mod.py'
-    src.write_text("DOMAIN = 7\nDOMAIN_ID = 8\nDOMAINS = {'a': 9, 'b': (10, 11)}\nOTHER = 12\n")
+    src.write_text("DOMAIN = 7\nDOMAIN_ID = 8\nDOMAINS = {'a': 9, 'b': (10, 11)}\nOTHER = 12\n"
+                   "RIG_DOMAIN = DOMAINS['b'][1]\n")
     assert literal_domain_ids(str(src)) == {7, 8, 9, 10, 11}
