@@ -281,8 +281,9 @@ def intermittency(series_by_value, onset, tol=None, period=None, min_phases=5, m
     """Laminar statistics of return series past an onset (a value where periodic motion is
     lost). series_by_value: {parameter value: 1-D return series}; values at or below the
     onset are ignored. tol: the laminar channel's width (unit of the series; default 1 % of
-    the pooled range, one width for all values); period: None adapts the base period to each
-    value. A value enters the fit with at least ``min_phases`` complete laminar phases.
+    the largest repeat error over the base period in any series, one width for all values);
+    period: None adapts the base period to each value. A value enters the fit with at least
+    ``min_phases`` complete laminar phases.
 
     checks: 'scaling' (the fitted exponent within 2 standard errors of 1/2, the error at most
     max_err, three or more values), 'falling' (the laminar fraction falls with the distance
@@ -294,8 +295,15 @@ def intermittency(series_by_value, onset, tol=None, period=None, min_phases=5, m
         raise AnalysisError('intermittency statistics need series at values past the onset '
                             f'{onset:g}; got none')
     if tol is None:
-        pooled = np.concatenate([np.asarray(series_by_value[v], float) for v in vals])
-        tol = 0.01 * float(np.ptp(pooled)) or 1e-12
+        # The channel is scaled by the bursts (the largest repeat error over the base
+        # period), not by the range, which a large base orbit would set.
+        worst = 0.0
+        for v in vals:
+            x = _as_returns(series_by_value[v])
+            k = base_period(x) if period is None else int(period)
+            if len(x) > k:
+                worst = max(worst, float(np.max(_repeat_error(x, k))))
+        tol = 0.01 * worst or 1e-12
     rows = []
     for v in vals:
         lp = laminar_phases(series_by_value[v], period=period, tol=tol)

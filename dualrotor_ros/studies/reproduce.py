@@ -11,13 +11,14 @@ from the settings below or from this run. ``--quick`` runs coarse grids (CI).
 """
 import argparse
 import csv
+import gzip
 import io
 import os
 import subprocess
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from importlib import resources
 from multiprocessing import get_context
 from pathlib import Path
@@ -27,7 +28,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from dualrotor_ros.analysis import plots
-from dualrotor_ros.analysis.chaos import laminar_phases
+from dualrotor_ros.analysis.chaos import intermittency, laminar_phases, return_map
 from dualrotor_ros.analysis.orbit import orbit
 from dualrotor_ros.analysis.spectra import amplitude_spectrum
 from dualrotor_ros.analysis.waterfall import waterfall
@@ -36,7 +37,7 @@ from dualrotor_ros.model import Simulator, load_parameters, load_scenarios
 from dualrotor_ros.model.linear import _bearing_kinematics, linearise
 from dualrotor_ros.units import RAD_S_PER_RPM, UM_PER_M
 
-from .evidence import coexisting, group
+from .evidence import base_difference, coexisting, group, reassess
 from .sweep import (_point_params, completeness, jumps, plot_bifurcation, plot_map,
                     plot_resonance, read_rows, refined_grid, row_key, run_sweeps, spec_from_named,
                     split_curves, sweep_paths)
@@ -53,7 +54,8 @@ FIG_NAMES = {1: ('fig07a', 'fig08'), 2: ('fig07b', 'fig09'), 3: ('fig12a', 'fig1
              4: ('fig12b', 'fig14')}
 ORBIT_FIGS = {2: (10, 11), 3: (15, 16)}
 DPI = 100
-VERDICTS = ('reproduced', 'partly reproduced', 'not reproduced', 'contradicted')
+VERDICTS = ('reproduced', 'partly reproduced', 'not reproduced', 'contradicted', 'untested')
+NOT_RUN = 'not run'      # a part whose runs do not exist on this model
 
 # Grids (µm): (start, stop, step, fine step, fine windows). Full: >= 100 values per bearing,
 # 0.1 µm at the paper's thresholds (2 µm for bearing 1; 5 and 20 µm for bearing 2; 2-3.5 µm
@@ -65,19 +67,21 @@ FULL = {'dt': 1e-5, 'transient_teq': 80, 'points': 50, 'check_transient': True,
         'betas': (0.0, 0.02, 0.05, 0.1), 's3_step_rpm': 100.0, 'runup_accel': 50.0,
         'waterfall_hz': 4.0, 'map': 'map-b3', 'map_grid': None, 'map_transient_teq': 40,
         'map_points': 40, 's1_long_s': 90.0, 'section_teq': 100,
-        'intermittency_um': (2.0, 2.25, 2.5, 2.75, 3.0, 3.25, 3.5),
-        'intermittency_returns': 600, 'laminar_tol_um': 0.05}
+        'intermittency_um': tuple(round(2.0 + 0.1 * i, 1) for i in range(16)),
+        'intermittency_returns': 2000}
 QUICK = dict(FULL, transient_teq=60, points=50, continuation_teq=25, continuation_points=40,
              grids_um={1: (0, 10, 2.0, None, ()), 2: (0, 30, 5.0, None, ()),
                        3: (0, 10, 2.0, None, ()), 4: (0, 10, 2.0, None, ())},
              betas=(0.02, 0.05), s3_step_rpm=200.0, runup_accel=200.0, waterfall_hz=8.0,
              map_grid=((1.0, 9.0, 2.0), (8000.0, 12000.0, 1000.0)), map_transient_teq=40,
              map_points=50, s1_long_s=30.0, section_teq=60, intermittency_um=(2.0, 3.0),
-             intermittency_returns=200)
-# Verdict rules (fractions of grid points, µm windows), shown in the report.
-# The paper's "periodic" (a single Poincaré point at high speed) covers, on real bearing
-# geometry, a stable response with the small VC-forced ripple of a forced torus (QPf).
-PERIODIC = ('periodic', 'forced quasi-periodic')
+             intermittency_returns=300)
+# Verdict rules (fractions of grid points, µm windows), shown in the report. Parts count
+# firm points only, by verdict class (``verdict_class``): 'P1' (a single Poincaré point: firm
+# P1, or on real bearing geometry a firm forced torus QPf around one point), 'Pn' (firm
+# periodic with n > 1 points, reported as such), 'QP', 'C'; anything not firm is 'weak'.
+SINGLE = ('P1',)
+PERIODIC = ('P1', 'Pn')
 RULES = {'periodic_frac': 0.9, 'chaos_frac': 0.7, 'qp_run': 3, 'qp_none_frac': 0.1,
          'threshold_tol_um': 0.5, 'nonrepeat_periodic': 0.02, 'order_growth': 2.0,
          'bend_rpm': 200.0}
@@ -508,7 +512,8 @@ def bifurcation_figures(model, out, rows_by_b, points_by_b, coexist_by_b, sectio
 
 # -- intermittency (bearings 3/4) ------------------------------------------------------------
 def intermittency_run(task):
-    """x_I returns every T_eq over n returns after the transient, from the static equilibrium."""
+    """(x_I, y_I) returns every T_eq (n, 2) m over n returns after the transient, from the
+    static equilibrium."""
     scenario, parameter, value, dt, transient, n = task
     spec_task = {'scenario': scenario, 'parameter': parameter, 'overrides': {}, 'beta': None,
                  'dt': dt}
@@ -516,65 +521,143 @@ def intermittency_run(task):
     sim = Simulator(params, max_block_samples=n_teq)
     for _ in range(transient):
         sim.advance(n_teq)
-    out = np.zeros(n)
+    out = np.zeros((n, 2))
     for i in range(n):
         sim.advance(n_teq)
-        out[i] = sim.z[0]
+        out[i] = sim.z[:2]
     return out
 
 
-def base_period(rows):
-    """Period k of the periodic orbit at the smallest clearances (for the laminar test)."""
-    for r in sorted(rows, key=lambda r: r['value_display']):
-        if r['direction'] == 'static' and r['period']:
-            return int(r['period'])
-    return 1
+def intermittency_path(data, model, b):
+    return Path(data) / f'intermittency_{model}_b{b}.csv.gz'
 
 
-def intermittency_figure(model, b, out, series, k, tol_um):
-    stats = {}
-    fig = _figure((9.0, 7.5))
-    gs = fig.add_gridspec(3, 2)
-    shown = list(series)[-3:]
+def write_intermittency(path, series):
+    """Tidy CSV: clearance_um, index, x_I_um, y_I_um (0.1 nm rounding, as the sweep tables)."""
+    rows = [{'clearance_um': c, 'index': i, 'x_I_um': round(p[0] * UM, 4),
+             'y_I_um': round(p[1] * UM, 4)}
+            for c, x in sorted(series.items()) for i, p in enumerate(x)]
+    with gzip.open(path, 'wt', newline='') as f:
+        w = csv.DictWriter(f, fieldnames=['clearance_um', 'index', 'x_I_um', 'y_I_um'])
+        w.writeheader()
+        w.writerows(rows)
+
+
+def read_intermittency(path):
+    """{clearance µm: (n, 2) returns in m} of a table written by write_intermittency."""
+    path = Path(path)
+    if not path.exists():
+        return {}
+    out = {}
+    with gzip.open(path, 'rt', newline='') as f:
+        for r in csv.DictReader(f):
+            out.setdefault(float(r['clearance_um']), []).append(
+                (float(r['x_I_um']) / UM, float(r['y_I_um']) / UM))
+    return {c: np.asarray(v) for c, v in out.items()}
+
+
+def intermittency_onset(rows):
+    """Clearance (µm) where the periodic motion the paper reports at 2 µm is lost: midway
+    between the last static-start periodic point (any period, the grid's own class) of the
+    periodic run through or below 2 µm and the next point; None without such a run."""
+    rs = [r for r in rows if r['status'] == 'ok']
+    if not rs:
+        return None
+    i = min(range(len(rs)), key=lambda k: abs(rs[k]['value_display'] - 2.0))
+    if group(rs[i]['class']) != 'P':
+        below = [k for k in range(i) if group(rs[k]['class']) == 'P']
+        if not below:
+            return None
+        i = below[-1]
+    while i + 1 < len(rs) and group(rs[i + 1]['class']) == 'P':
+        i += 1
+    if i + 1 == len(rs):
+        return None
+    return 0.5 * (rs[i]['value_display'] + rs[i + 1]['value_display'])
+
+
+def intermittency_result(series, onset):
+    """analysis.chaos.intermittency on the (x_I, y_I) series in µm, or why not (a string)."""
+    if onset is None:
+        return 'no loss of periodic motion near 2 µm in the bifurcation data'
+    past = {c: x * UM for c, x in series.items() if c > onset}
+    if not past:
+        return f'no recorded series past the onset {onset:g} µm'
+    return intermittency(past, onset)
+
+
+def intermittency_figure(model, b, out, series, res):
+    """Repeat error over the base period (laminar / burst), first-return maps, mean laminar
+    length against the distance from the onset (log-log, with the fit and the type-I slope)
+    and the laminar fraction."""
+    fig = _figure((10.0, 8.0))
+    gs = fig.add_gridspec(3, 3)
+    ok = not isinstance(res, str)
+    past = sorted(c for c in series if ok and c > res.onset)
+    shown = past[-3:] if past else sorted(series)[-3:]
     for i, c in enumerate(shown):
-        ax = fig.add_subplot(gs[i, 0])
         x = series[c] * UM
-        lp = laminar_phases(x, period=k, tol=tol_um)
-        n = np.arange(len(x))
-        ax.plot(n, x, lw=0.4, color='0.3')
-        ax.scatter(n[lp.laminar], x[lp.laminar], s=2, color='tab:blue', label='laminar')
-        ax.scatter(n[~lp.laminar], x[~lp.laminar], s=2, color='tab:red', label='burst')
-        ax.set_ylabel(f'x of rotor I at T_eq\n(µm), γ0 = {c:g} µm', fontsize=7)
+        ax = fig.add_subplot(gs[i, 0])
+        ax_r = fig.add_subplot(gs[i, 1])
+        lp = laminar_phases(x, tol=res.tol if ok else None)
+        err = np.max(np.abs(x[lp.period:] - x[:-lp.period]), axis=1)
+        n = np.arange(lp.period, len(x))
+        lam = lp.laminar[lp.period:]
+        floor = 1e-4                    # the tables' 0.1 nm rounding, in µm
+        ax.semilogy(n, np.maximum(err, floor), lw=0.3, color='0.6')
+        ax.scatter(n[lam], np.maximum(err[lam], floor), s=1.5, color='tab:blue',
+                   label='laminar')
+        ax.scatter(n[~lam], np.maximum(err[~lam], floor), s=1.5, color='tab:red',
+                   label='burst')
+        ax.axhline(lp.tol, color='k', lw=0.6, ls='--', label=f'channel {lp.tol:.2g} µm')
+        ax.set_ylabel(f'repeat error over P{lp.period}\n(µm), γ0 = {c:g} µm', fontsize=7)
         ax.grid(True, lw=0.3)
+        ax.tick_params(labelsize=7)
+        u, v = return_map(x[:, 0], lp.period)
+        ax_r.plot(u, v, '.', ms=1.0, color='0.3')
+        lim = [min(u.min(), v.min()), max(u.max(), v.max())]
+        ax_r.plot(lim, lim, color='tab:red', lw=0.5)
+        ax_r.set_xlabel('x of rotor I, x_n (µm)', fontsize=7)
+        ax_r.set_ylabel(f'x_(n+{lp.period}) (µm)', fontsize=7)
+        ax_r.set_title(f'return map over the base period {lp.period}', fontsize=7)
+        ax_r.tick_params(labelsize=7)
+        ax_r.grid(True, lw=0.3)
         if i == 0:
             ax.legend(fontsize=6, markerscale=3)
-    ax.set_xlabel('return number (one per T_eq)')
-    ax_h = fig.add_subplot(gs[:2, 1])
-    for c, x in series.items():
-        lp = laminar_phases(x * UM, period=k, tol=tol_um)
-        stats[c] = lp.to_dict()
-        if len(lp.lengths):
-            ax_h.hist(lp.lengths, bins=np.arange(1, max(lp.lengths.max(), 2) + 2) - 0.5,
-                      histtype='step', label=f'{c:g} µm')
-    ax_h.set_yscale('log')
-    ax_h.set_xlabel('laminar length (returns)')
-    ax_h.set_ylabel('number of laminar phases')
-    if ax_h.get_legend_handles_labels()[0]:
-        ax_h.legend(fontsize=6, ncol=2)
+    ax.set_xlabel('return number (one per T_eq)', fontsize=7)
+    ax_l = fig.add_subplot(gs[:2, 2])
+    ax_f = fig.add_subplot(gs[2, 2])
+    if ok and len(res.distance):
+        ax_l.errorbar(res.distance, res.mean_length,
+                      yerr=res.mean_length * res.length_cv / np.sqrt(res.n_phases), fmt='o',
+                      ms=3, lw=0.6, label='mean laminar length')
+        if np.isfinite(res.exponent):
+            e = np.geomspace(res.distance.min(), res.distance.max(), 20)
+            # Both lines through the points' geometric mean.
+            gm_e, gm_l = (np.exp(np.mean(np.log(v))) for v in (res.distance, res.mean_length))
+            ax_l.plot(e, gm_l * (e / gm_e) ** -res.exponent, lw=0.8,
+                      label=f'fit: ε^-{res.exponent:.2f} ± {res.exponent_err:.2f}')
+            ax_l.plot(e, gm_l * (e / gm_e) ** -0.5, lw=0.6, ls='--', color='0.5',
+                      label='type I: ε^-1/2')
+        ax_l.set_xscale('log')
+        ax_l.set_yscale('log')
+        ax_l.legend(fontsize=6)
+        ax_f.plot(res.distance, res.fraction, 'o-', ms=3)
     else:
-        ax_h.text(0.5, 0.5, 'no complete laminar phase', transform=ax_h.transAxes,
-                  ha='center')
-    ax_h.grid(True, lw=0.3)
-    ax_f = fig.add_subplot(gs[2, 1])
-    cs = list(stats)
-    ax_f.plot(cs, [stats[c]['fraction'] for c in cs], 'o-', ms=3, label='laminar fraction')
-    ax_f.set_xlabel(f'bearing {b} radial clearance γ0 (µm)')
-    ax_f.set_ylabel('laminar fraction')
+        ax_l.text(0.5, 0.5, res if isinstance(res, str) else 'no clearance with 5 complete '
+                  'laminar phases', transform=ax_l.transAxes, ha='center', va='center',
+                  fontsize=7, wrap=True)
+    ax_l.set_xlabel('distance from the onset ε (µm)', fontsize=7)
+    ax_l.set_ylabel('mean laminar length (returns)', fontsize=7)
+    ax_l.grid(True, lw=0.3, which='both')
+    ax_f.set_xlabel('distance from the onset ε (µm)', fontsize=7)
+    ax_f.set_ylabel('laminar fraction', fontsize=7)
     ax_f.set_ylim(-0.05, 1.05)
     ax_f.grid(True, lw=0.3)
+    onset = f'{res.onset:g} µm' if ok else 'none'
     fig.suptitle(f'Intermittency ({model}), bearing {b}: laminar when a return repeats the one '
-                 f'{k} earlier within {tol_um:g} µm', fontsize=10)
-    return _save(fig, out / f'intermittency_{model}_b{b}.png'), stats
+                 f'a base period earlier (adapted per clearance); onset {onset}', fontsize=10)
+    return _save(fig, out / f'intermittency_{model}_b{b}.png')
 
 
 # -- resonance ---------------------------------------------------------------------------------
@@ -669,37 +752,69 @@ def campbell(model, out):
 
 # -- verdicts ---------------------------------------------------------------------------------
 def verdict(parts):
-    """parts: [(text, passed True/False/None, exclusive)]. None = not tested. An exclusive part
-    that fails (the model firmly shows what the paper rules out) makes it 'contradicted'."""
-    tested = [p for p in parts if p[1] is not None]
-    if any(p[2] and p[1] is False for p in tested):
+    """parts: [(text, passed, exclusive)], passed True / False / None (undecided: weak points
+    stand where firm ones would decide) / NOT_RUN. An exclusive part that fails (the model
+    firmly shows what the paper rules out) makes it 'contradicted'; a part whose runs do not
+    exist makes it 'untested'; 'reproduced' needs every part to hold."""
+    if any(p[2] and p[1] is False for p in parts):
         return 'contradicted'
-    if not tested:
-        return 'not reproduced'
-    n_ok = sum(bool(p[1]) for p in tested)
-    if n_ok == len(tested):
+    if any(p[1] == NOT_RUN for p in parts):
+        return 'untested'
+    n_ok = sum(p[1] is True for p in parts)
+    if parts and n_ok == len(parts):
         return 'reproduced'
     return 'partly reproduced' if n_ok else 'not reproduced'
 
 
 def _parts_text(parts):
-    mark = {True: 'yes', False: 'no', None: 'not run'}
+    mark = {True: 'yes', False: 'no', None: 'undecided', NOT_RUN: 'not run'}
     return '; '.join(f'{t}: {mark[ok]}' for t, ok, _ in parts)
+
+
+def verdict_class(row, late, two_windows):
+    """'P1', 'Pn', 'QP', 'C' for a firm static-start point, 'weak' otherwise; re-derives the
+    row's confidence and K01 from its stored evidence and window-B returns late (n, 4) m
+    (evidence.reassess), so the rules apply alike to fresh runs and to committed tables."""
+    if row.get('status') != 'ok' or not row.get('class'):
+        return 'weak'
+    row['confidence'], row['K01'] = reassess(row, late, two_windows)
+    if row['confidence'] != 'firm':
+        return 'weak'
+    g = group(row['class'])
+    if g == 'P':
+        return 'P1' if int(row['period'] or 0) == 1 else 'Pn'
+    if g == 'F':                   # a forced torus: one smeared point, or several
+        return 'P1' if late is not None and base_difference(late[:, 0])[1] == 1 else 'Pn'
+    return {'Q': 'QP', 'C': 'C'}.get(g, 'weak')
 
 
 def _sel(rows, lo=-1e9, hi=1e9):
     return [r for r in rows if lo - 1e-9 <= r['value_display'] <= hi + 1e-9]
 
 
-def _frac(rows, kinds):
-    return (sum(r['kind'] in kinds for r in rows) / len(rows)) if rows else float('nan')
+def _frac(rows, classes):
+    return (sum(r['vclass'] in classes for r in rows) / len(rows)) if rows else float('nan')
 
 
-def longest_run(rows, kind):
-    kinds = PERIODIC if kind == 'periodic' else (kind,)
+def census(rows):
+    """'P1 a, Pn b (P2 x2, P4 x3), QP c, C d, weak e' of the rows' verdict classes."""
+    n = {k: sum(r['vclass'] == k for r in rows) for k in ('P1', 'Pn', 'QP', 'C', 'weak')}
+    pn = {}
+    for r in rows:
+        if r['vclass'] == 'Pn':
+            lab = r['class'] if group(r['class']) == 'P' else 'QPf'
+            pn[lab] = pn.get(lab, 0) + 1
+    pn_text = (' (' + ', '.join(f'{k} ×{v}' for k, v in sorted(pn.items())) + ')') if pn else ''
+    return (f'firm P1 {n["P1"]}, Pn {n["Pn"]}{pn_text}, QP {n["QP"]}, C {n["C"]}; '
+            f'weak {n["weak"]}')
+
+
+def longest_run(rows, classes):
+    """(length, (first, last) value) of the longest run of consecutive points in classes."""
+    classes = (classes,) if isinstance(classes, str) else classes
     best, cur, start, best_span = 0, 0, None, None
     for r in rows:
-        if r['kind'] in kinds:
+        if r['vclass'] in classes:
             cur += 1
             start = r['value_display'] if cur == 1 else start
             if cur > best:
@@ -710,106 +825,121 @@ def longest_run(rows, kind):
 
 
 def chaos_threshold(rows, window_um=1.0, frac=0.7):
-    """Smallest clearance from which at least frac of the points within window_um are chaotic
-    (the point itself chaotic); None if never."""
+    """Smallest clearance from which at least frac of the points within window_um are firm
+    chaos (the point itself firm chaos); None if never."""
     for r in rows:
-        if r['kind'] != 'chaotic':
+        if r['vclass'] != 'C':
             continue
         win = _sel(rows, r['value_display'], r['value_display'] + window_um)
-        if len(win) >= 3 and _frac(win, ('chaotic',)) >= frac:
+        if len(win) >= 3 and _frac(win, ('C',)) >= frac:
             return r['value_display']
     return None
 
 
-def first_non_periodic(rows, above=-1.0):
-    r = next((r for r in rows if r['value_display'] >= above and r['kind'] not in PERIODIC),
+def first_not(rows, classes, above=-1.0):
+    r = next((r for r in rows if r['value_display'] >= above and r['vclass'] not in classes),
              None)
-    return r['value_display'] if r else None
+    return (r['value_display'], r['class'] + ('' if r['vclass'] != 'weak' else ', weak')) \
+        if r else (None, '')
 
 
 def _fmt(v, unit=' µm'):
     return 'none' if v is None else f'{v:g}{unit}'
 
 
+def _span(s):
+    return f', {s[0]:g}-{s[1]:g} µm' if s else ''
+
+
+def _single_part(rows, where):
+    f_1 = _frac(rows, SINGLE)
+    return (f'single-point periodic (P1) {where} ({f_1:.0%} of {len(rows)}: {census(rows)})',
+            f_1 >= RULES['periodic_frac'], False)
+
+
 def claim_b(rows):
     lo = _sel(rows, hi=2.0 - 1e-6)
-    f_p = _frac(lo, PERIODIC)
     thr = chaos_threshold(rows)
-    onset = first_non_periodic(rows)
-    qp, span = longest_run(_sel(rows, 0, thr if thr is not None else 1e9), 'quasi-periodic')
+    onset, onset_cls = first_not(rows, SINGLE)
+    qp, span = longest_run(_sel(rows, 0, thr if thr is not None else 1e9), 'QP')
     top = _sel(rows, 0.8 * rows[-1]['value_display'])
-    f_c = _frac(top, ('chaotic',))
-    parts = [(f'periodic below 2 µm ({f_p:.0%} of {len(lo)} points)',
-              f_p >= RULES['periodic_frac'], False),
-             (f'first non-periodic point {_fmt(onset)} within ±{RULES["threshold_tol_um"]:g} µm '
-              'of 2 µm', onset is not None and abs(onset - 2.0) <= RULES['threshold_tol_um'],
-              False),
-             (f'quasi-periodic stage before chaos (longest QP run {qp} points'
-              + (f', {span[0]:g}-{span[1]:g} µm' if span else '') + ')',
+    f_c = _frac(top, ('C',))
+    parts = [_single_part(lo, 'below 2 µm'),
+             (f'first point that is not firm P1 {_fmt(onset)}'
+              + (f' ({onset_cls})' if onset_cls else '')
+              + f' within ±{RULES["threshold_tol_um"]:g} µm of 2 µm',
+              onset is not None and abs(onset - 2.0) <= RULES['threshold_tol_um'], False),
+             (f'quasi-periodic stage before chaos (longest firm QP run {qp} points{_span(span)})',
               qp >= RULES['qp_run'], False),
-             (f'chaos at the top 20 % of the range ({f_c:.0%}; chaos threshold {_fmt(thr)})',
-              f_c >= RULES['chaos_frac'], False)]
+             (f'chaos at the top 20 % of the range (firm C {f_c:.0%}; chaos threshold '
+              f'{_fmt(thr)})', f_c >= RULES['chaos_frac'], False)]
     return parts, {'threshold': thr, 'qp_run': qp}
 
 
 def claim_c(rows):
     lo = _sel(rows, hi=5.0 - 1e-6)
-    f_p = _frac(lo, PERIODIC)
-    qp1, s1 = longest_run(_sel(rows, 5.0, 18.0), 'quasi-periodic')
-    p20, s20 = longest_run(_sel(rows, 18.0, 22.0), 'periodic')
-    qp2, s2 = longest_run(_sel(rows, 20.0, 28.0), 'quasi-periodic')
+    qp1, s1 = longest_run(_sel(rows, 5.0, 18.0), 'QP')
+    p20, s20 = longest_run(_sel(rows, 18.0, 22.0), SINGLE)
+    pn20, sn20 = longest_run(_sel(rows, 18.0, 22.0), PERIODIC)
+    qp2, s2 = longest_run(_sel(rows, 20.0, 28.0), 'QP')
     top = _sel(rows, 28.0)
-    f_c = _frac(top, ('chaotic',))
+    f_c = _frac(top, ('C',))
     thr = chaos_threshold(rows)
-
-    def span(s):
-        return f', {s[0]:g}-{s[1]:g} µm' if s else ''
-    parts = [(f'periodic below 5 µm ({f_p:.0%} of {len(lo)})', f_p >= RULES['periodic_frac'],
-              False),
-             (f'QP band after 5 µm (longest run {qp1}{span(s1)})', qp1 >= RULES['qp_run'], False),
-             (f'periodic again near 20 µm (longest P run in 18-22 µm: {p20}{span(s20)})',
-              p20 >= 2, False),
-             (f'QP again in 20-28 µm (longest run {qp2}{span(s2)})', qp2 >= RULES['qp_run'],
-              False),
-             (f'chaos at 28-30 µm ({f_c:.0%}; chaos threshold {_fmt(thr)})',
+    parts = [_single_part(lo, 'below 5 µm'),
+             (f'QP band after 5 µm (longest firm QP run {qp1}{_span(s1)})',
+              qp1 >= RULES['qp_run'], False),
+             (f'periodic again near 20 µm (longest firm P1 run in 18-22 µm: {p20}{_span(s20)};'
+              f' firm periodic of any period: {pn20}{_span(sn20)})', p20 >= 2, False),
+             (f'QP again in 20-28 µm (longest firm QP run {qp2}{_span(s2)})',
+              qp2 >= RULES['qp_run'], False),
+             (f'chaos at 28-30 µm (firm C {f_c:.0%}; chaos threshold {_fmt(thr)})',
               f_c >= RULES['chaos_frac'], False)]
     return parts, {'threshold': thr, 'qp_run': qp1}
 
 
-def claim_d(rows, lam_stats=None):
+def claim_d(rows):
     lo = _sel(rows, hi=2.0)
-    f_p = _frac(lo, PERIODIC)
     hi = _sel(rows, 3.5 + 1e-6)
-    f_c = _frac(hi, ('chaotic',))
-    mid = _sel(rows, 2.0 + 1e-6)
-    f_q = _frac(mid, ('quasi-periodic',))
+    f_c = _frac(hi, ('C',))
     thr = chaos_threshold(rows)
-    qp, span = longest_run(_sel(rows, 2.0, thr if thr is not None else 1e9), 'quasi-periodic')
-    parts = [(f'periodic at and below 2 µm ({f_p:.0%} of {len(lo)})',
-              f_p >= RULES['periodic_frac'], False),
-             (f'chaos above 3.5 µm ({f_c:.0%} of {len(hi)}; threshold {_fmt(thr)})',
+    mid = _sel(rows, 2.0 + 1e-6)
+    f_q = _frac(mid, ('QP',))
+    qp, span = longest_run(_sel(rows, 2.0, thr if thr is not None else 1e9), 'QP')
+    # Between 2 µm and the threshold the route is decided by firm points only.
+    route = _sel(rows, 2.0 + 1e-6, thr if thr is not None else 1e9)
+    f_weak = _frac(route, ('weak',))
+    if f_q > RULES['qp_none_frac'] or qp >= RULES['qp_run']:
+        direct = False
+    elif thr is None or f_weak > RULES['qp_none_frac']:
+        direct = None
+    else:
+        direct = True
+    parts = [_single_part(lo, 'at and below 2 µm'),
+             (f'chaos above 3.5 µm (firm C {f_c:.0%} of {len(hi)}; threshold {_fmt(thr)})',
               f_c >= RULES['chaos_frac'], False),
-             (f'directly: no QP stage (QP {f_q:.0%} of the points above 2 µm, longest run {qp})',
-              f_q <= RULES['qp_none_frac'] and qp < RULES['qp_run'], True)]
-    if lam_stats is not None:
-        parts.append(lam_stats)
+             (f'directly: no QP stage (firm QP {f_q:.0%} of the points above 2 µm, longest run '
+              f'{qp}; weak {f_weak:.0%} of the {len(route)} points from 2 µm to the threshold)',
+              direct, True)]
     return parts, {'threshold': thr, 'qp_run': qp}
 
 
-def intermittency_part(stats):
-    """Laminar phases interrupted by bursts at two or more clearances past the onset, the
-    laminar fraction falling with clearance."""
-    if not stats:
-        return ('intermittency (laminar phases between bursts)', None, False)
-    cs = sorted(stats)
-    mixed = [c for c in cs if 0.05 <= stats[c]['fraction'] <= 0.95
-             and stats[c]['n_laminar_phases'] >= 3]
-    fr = [stats[c]['fraction'] for c in cs]
-    falling = fr[0] > fr[-1] + 0.2
-    text = ('intermittency: laminar fraction ' + ', '.join(f'{c:g} µm {stats[c]["fraction"]:.2f}'
-                                                           for c in cs)
-            + f'; mixed laminar/burst at {len(mixed)} clearances')
-    return (text, len(mixed) >= 2 and falling, False)
+def intermittency_part(res):
+    """Type-I intermittency: analysis.chaos.intermittency on the recorded return series."""
+    if res is None:
+        return ('intermittency: no return series past the onset in the data', None, False)
+    if isinstance(res, str):
+        return (f'intermittency: {res}', False, False)
+    cols = zip(res.distance, res.period, res.mean_length, res.length_cv, res.n_phases,
+               res.fraction)
+    used = ', '.join(f'{e:.2g} µm: P{k} l̄ {m:.1f} (CV {cv:.2f}, {n} phases, laminar '
+                     f'{f:.2f})' for e, k, m, cv, n, f in cols)
+    exp = ('exponent n/a (fewer than 3 clearances with 5 laminar phases)'
+           if not np.isfinite(res.exponent)
+           else f'mean laminar length ∝ ε^-{res.exponent:.2f} ± {res.exponent_err:.2f}')
+    checks = ', '.join(f'{k} {"yes" if v else "no"}' for k, v in res.checks.items())
+    return (f'intermittency past the onset {res.onset:g} µm (ε = distance from it: '
+            f'{used or "no clearance with 5 complete laminar phases"}; {exp}'
+            + (f'; {checks}' if checks else '') + ')', res.type_i, False)
 
 
 def claim_routes(model, res):
@@ -817,11 +947,13 @@ def claim_routes(model, res):
     qp = {b: res['claim_info'][b]['qp_run'] for b in res['claim_info']}
     inner = [b for b in (1, 2) if b in thr]
     outer = [b for b in (3, 4) if b in thr]
-    parts = [(f'bearings 1/2 through QP (longest QP runs {", ".join(str(qp[b]) for b in inner)})',
+    parts = [(f'bearings 1/2 through QP (longest firm QP runs '
+              f'{", ".join(str(qp[b]) for b in inner)})',
               all(qp[b] >= RULES['qp_run'] for b in inner), False)]
     if outer:
-        parts.append((f'bearings 3/4 directly (longest QP runs '
-                      f'{", ".join(str(qp[b]) for b in outer)})',
+        parts.append((f'bearings 3/4 directly (longest firm QP runs '
+                      f'{", ".join(str(qp[b]) for b in outer)}; thresholds '
+                      f'{", ".join(_fmt(thr[b]) for b in outer)})',
                       all(qp[b] < RULES['qp_run'] and thr[b] is not None for b in outer), False))
         t_in = [thr[b] for b in inner]
         t_out = [thr[b] for b in outer]
@@ -830,7 +962,7 @@ def claim_routes(model, res):
                       f'above those of 3/4 ({", ".join(_fmt(t) for t in t_out)})',
                       known and min(t_in) > max(t_out), False))
     else:
-        parts.append(('bearings 3/4 (not run on this model)', None, False))
+        parts.append(('bearings 3/4 (no sweep on this model)', NOT_RUN, False))
     return parts
 
 
@@ -904,13 +1036,19 @@ def claim_e18(jt, peaks0):
         return [('two resonance zones found at β = 0', False, False)], None
     boundary = 0.5 * (peaks0[0] + peaks0[1])
     zone = {1: [], 2: []}
-    for (b, d), v in jt.items():
+    by_beta = {}
+    for (b, d), v in sorted(jt.items()):
         for speeds, amps, h in v['chains']:
             if h and b > 0:
-                zone[1 if speeds[0] < boundary else 2].append(f'β {b:g} {d} {speeds[0]:.0f}')
+                z = 1 if speeds[0] < boundary else 2
+                zone[z].append(f'β {b:g} {d} {speeds[0]:.0f}')
+                by_beta.setdefault(b, set()).add(z)
+    holds = [b for b, zs in sorted(by_beta.items()) if zs == {2}]
+    holds_text = ', '.join(f'{b:g}' for b in holds) or 'none'
     return [(f'jumps at the second critical zone (> {boundary:.0f} r/min: '
              f'{"; ".join(zone[2]) or "none"})', bool(zone[2]), False),
-            (f'none at the first (< {boundary:.0f} r/min: {"; ".join(zone[1]) or "none"})',
+            (f'none at the first (< {boundary:.0f} r/min: {"; ".join(zone[1]) or "none"}; '
+             f'second zone only, as the paper says, at β {holds_text})',
              not zone[1], True)], boundary
 
 
@@ -945,10 +1083,17 @@ def write_report(out, quick, settings, results, timings, total_s):
     mode = 'QUICK (coarse grids, CI check; not the reference result)' if quick else 'full'
     texts = claim_texts()
     add('# Li & Chen 2015 against the dualrotor_ros model: one verdict per claim\n')
-    add(f'Generated by `dualrotor reproduce{" --quick" if quick else ""}` (mode: **{mode}**), '
-        f'commit {_git_commit()}, on {time.strftime("%Y-%m-%d %H:%M")}. Wall time '
-        f'**{total_s / 60:.1f} min** on {os.cpu_count()} cores ('
-        + ', '.join(f'{k} {v:.0f} s' for k, v in timings.items()) + ').\n')
+    src = results.get('from_data')
+    if src:
+        add(f'Generated by `dualrotor reproduce --from-data` at commit {_git_commit()}, on '
+            f'{time.strftime("%Y-%m-%d %H:%M")}: **no new sweep point**; the verdict rules '
+            f'below re-applied to the sweep tables of `data/` as committed in '
+            f'**{src["data_commit"]}** (see Provenance). Wall time {total_s / 60:.1f} min.\n')
+    else:
+        add(f'Generated by `dualrotor reproduce{" --quick" if quick else ""}` (mode: '
+            f'**{mode}**), commit {_git_commit()}, on {time.strftime("%Y-%m-%d %H:%M")}. Wall '
+            f'time **{total_s / 60:.1f} min** on {os.cpu_count()} cores ('
+            + ', '.join(f'{k} {v:.0f} s' for k, v in timings.items()) + ').\n')
     add('Models: **default** = the reconstruction (docs/model.md §6); **paper_fit** = its '
         'overlay (docs/model.md, "paper_fit overlay": φ_II = π, support β 0.06, c = 620 N s/m); '
         '**realistic** = default with SKF 6205 (bearings 1-3) and 6203 (bearing 4) race radii '
@@ -976,23 +1121,41 @@ def write_report(out, quick, settings, results, timings, total_s):
             if parts is None:
                 cells.append('not run on this model')
                 continue
+            if isinstance(parts, Carried):
+                cells.append(f'{parts.cell} (carried from the previous REPORT.md: this claim '
+                             'uses no motion class)')
+                continue
             cells.append(f'**{verdict(parts)}**: {_parts_text(parts)}')
         add(f'| {figs} | {text} | ' + ' | '.join(cells) + ' |')
     add('')
-    add('Verdict rule: **reproduced** when every tested part holds; **partly reproduced** when '
-        'some do; **not reproduced** when none does; **contradicted** when the model firmly '
-        'shows what the paper rules out (a quasi-periodic stage where the paper says "directly", '
-        'jumps at the first critical where it says "not the first"). Parts use the static-start '
-        'class of each point ("periodic" includes the forced torus QPf of the realistic '
-        'geometry, whose Poincaré points spread only by the VC ripple): periodic / chaotic '
-        f'fractions of at least '
+    add('Verdict rule: **reproduced** when every part holds; **partly reproduced** when some '
+        'do; **not reproduced** when none does; **contradicted** when the model firmly shows '
+        'what the paper rules out (a firm quasi-periodic stage where the paper says "directly", '
+        'jumps at the first critical where it says "not the first"); **untested** when a part\'s '
+        'runs do not exist on the model. **Only firm points count** (`confidence` in the CSVs, '
+        're-derived here from the stored evidence): a weak point is drawn and listed but never '
+        'carries a "yes"; a part that weak points would have to decide is **undecided** and '
+        'keeps the claim below "reproduced". Where the paper says periodic with a single '
+        'Poincaré point (bearings 1-4 at small clearance, bearing 2 near 20 µm), the part needs '
+        '**P1**: firm period 1 at T_eq, or on real bearing geometry a firm forced torus QPf '
+        'around one point (its returns spread only by the VC ripple); firm Pn (n > 1) is '
+        'counted and named (P2 ×k, ...) but is not the paper\'s orbit. Parts use the '
+        f'static-start class of each point: P1 / firm-chaos fractions of at least '
         f'{RULES["periodic_frac"]:.0%} / {RULES["chaos_frac"]:.0%}, a QP stage = at least '
-        f'{RULES["qp_run"]} consecutive quasi-periodic points, "no QP" = at most '
-        f'{RULES["qp_none_frac"]:.0%} of the points, a chaos threshold = the first chaotic '
-        f'clearance with {RULES["chaos_frac"]:.0%} chaos in the next 1 µm, thresholds within '
-        f'±{RULES["threshold_tol_um"]:g} µm, a periodic response = non-repeat over one T_eq '
-        f'below {RULES["nonrepeat_periodic"]:g}, growth = a factor {RULES["order_growth"]:g}, '
-        f'a bend = the peak moving by {RULES["bend_rpm"]:g} r/min.\n')
+        f'{RULES["qp_run"]} consecutive firm quasi-periodic points, "no QP" = at most '
+        f'{RULES["qp_none_frac"]:.0%} firm QP points above 2 µm and no such stage (undecided '
+        f'when more than {RULES["qp_none_frac"]:.0%} of the points from 2 µm to the threshold '
+        f'are weak), a chaos threshold = the first firm chaotic clearance with '
+        f'{RULES["chaos_frac"]:.0%} firm chaos in the next 1 µm, thresholds within '
+        f'±{RULES["threshold_tol_um"]:g} µm, intermittency = type I by '
+        '`analysis.chaos.intermittency` (the laminar test adapts the base period to each '
+        'clearance; mean laminar length against the distance ε from the onset fitted as '
+        'ε^-a with a within two standard errors of 1/2, the error at most 0.15, on three or '
+        'more clearances with five complete laminar phases; the laminar fraction falling past '
+        'the onset; the laminar lengths scattered, coefficient of variation at least 0.25, as '
+        'chaotic reinjection scatters them and a torus does not), a periodic response = '
+        f'non-repeat over one T_eq below {RULES["nonrepeat_periodic"]:g}, growth = a factor '
+        f'{RULES["order_growth"]:g}, a bend = the peak moving by {RULES["bend_rpm"]:g} r/min.\n')
     add('### Where the reconstruction and the paper disagree\n')
     for line in results['disagreements']:
         add(f'* {line}')
@@ -1013,12 +1176,16 @@ def write_report(out, quick, settings, results, timings, total_s):
         f'marker, never drawn as periodic). Continuation: {settings["continuation_teq"]} T_eq '
         f'dropped at each value, {settings["continuation_points"]} returns (no λ; a '
         f'contracting repeat error marks P~). Firm evidence per kind: periodic = exact repeat '
-        f'(2 nm) in both windows; quasi-periodic = closed Poincaré curve + the strongest line of '
+        f'(2 nm) in window B, window A periodic or contracting towards it; quasi-periodic = '
+        f'closed Poincaré curve + the strongest line of '
         f'the return series away from the base orbits\' fractions (q ≤ 4) + a line spectrum '
         f'(flatness < 0.1) + |λ| ≤ 1 + 2σ; chaotic = λ − 2σ > 0 + broadband returns (flatness '
-        f'> 0.1) + 0-1 test K > 0.5 (the spectra and the 0-1 test use the returns differenced '
-        f'over the base period, which removes the base orbit\'s own lines). Other classes are '
-        f'marked weak in the CSV (`confidence`). Coexisting attractors: at one clearance, runs '
+        f'> 0.1) + 0-1 test K > 0.5 (the spectra use the returns differenced over the base '
+        f'period, which removes the base orbit\'s own lines; the 0-1 test runs on window B\'s '
+        f'x_I returns, as they are when they repeat within 2 nm and differenced otherwise, '
+        f'with the mean removed and c kept off the series\' own lines: exactly periodic points '
+        f'give K < 0.2). Other classes are marked weak in the CSV (`confidence`). '
+        f'Coexisting attractors: at one clearance, runs '
         f'from different starts whose exact periodic sets lie more than 50 nm apart, or whose '
         f'returns (tori, strange attractors, orbits not yet reached) have means that differ by '
         f'more than 15 % of its range in any coordinate (three standard errors of a mean of 50 '
@@ -1032,26 +1199,32 @@ def write_report(out, quick, settings, results, timings, total_s):
     for model in MODELS:
         res = results[model]
         add(f'## {model}\n')
-        add('| bearing | values | P / QPf / P~ / QP / U / C (static start) | firm | coexisting '
-            'attractors (values) | agreement with the reference classes |')
-        add('|---|---|---|---|---|---|')
+        add('| bearing | values | P / QPf / P~ / QP / U / C (static start) | firm | firm '
+            'verdict classes | weak points (values) | coexisting attractors (values) | '
+            'agreement with the reference classes |')
+        add('|---|---|---|---|---|---|---|---|')
         for b in S2_BEARINGS[model]:
             st = _by_direction(res['s2_rows'][b], 'static')
             counts = {k: sum(r['kind'] == k for r in st) for k in
                       ('periodic', 'forced quasi-periodic', 'not converged', 'quasi-periodic',
                        'unsettled', 'chaotic')}
-            firm = sum(r['confidence'] == 'firm' for r in st)
+            firm = sum(r['vclass'] != 'weak' for r in st)
+            weak = [r['value_display'] for r in st if r['vclass'] == 'weak']
+            weak_text = f'{len(weak)}' + (' (' + ', '.join(f'{v:g}' for v in weak) + ')'
+                                          if 0 < len(weak) <= 12 else
+                                          f' ({weak[0]:g}-{weak[-1]:g} µm)' if weak else '')
+            vc = census(st).split('; ')[0].replace('firm ', '')
             co = sorted(res['coexist'][b])
             co_text = f'{len(co)}' + (f' ({co[0]:g}-{co[-1]:g} µm)' if co else '')
             ag = res['agreement'].get(b)
             ag_text = (f'{ag[0]}/{ag[1]} by P/Q/C group' if ag and ag[1] else '-')
             add(f'| {b} | {len(st)} | ' + ' / '.join(str(v) for v in counts.values())
-                + f' | {firm} | {co_text} | {ag_text} |')
+                + f' | {firm} | {vc} | {weak_text} | {co_text} | {ag_text} |')
         add('')
         add(' '.join(_img(f) for f in res['bif_files']) + '\n')
         if res.get('intermittency_files'):
             add('Intermittency: ' + ' '.join(_img(f) for f in res['intermittency_files']) + '\n')
-        add('Figs 4-6: ' + ' '.join(_img(f) for f in res['s1']['files'] + res['fig6']['files'])
+        add('Figs 4-6: ' + ' '.join(_img(f) for f in res['s1_files'] + res['fig6_files'])
             + '\n')
         cb = res['campbell']
         add('Critical speeds (r/min, linearised): inner-excited '
@@ -1071,9 +1244,13 @@ def write_report(out, quick, settings, results, timings, total_s):
                 add(f'| {model} critical speeds, {e}-excited (r/min) | '
                     + ', '.join(f'{w:.0f}' for w in got[e]) + ' | '
                     + ', '.join(map(str, ref[(model, e)])) + ' |')
-        for name, f, amp, exp, ok in results[model]['s1']['measured']:
+        for name, f, amp, exp, ok in results[model]['s1_measured']:
             add(f'| {model} 100/120 r/min: {name} at {f:.3f} Hz (µm) | {amp:.4f} | {exp:g} ± 5 % '
                 f'({"pass" if ok else "FAIL"}) |')
+        if src:
+            for line in src['s1_rows']:
+                if line.startswith(f'| {model} 100/120'):
+                    add(line.rstrip(' |') + ' (carried) |')
     jref = jump_reference()
     for model in S3_MODELS:
         for e in ('inner', 'outer'):
@@ -1103,6 +1280,8 @@ def write_report(out, quick, settings, results, timings, total_s):
         add(f'{mp["text"]} {_img(mp["file"], 560)}\n')
         add(f'Tidy CSV: `data/{mp["csv"]}` (one row per point: clearance, speeds, class, kind, '
             'confidence, evidence).\n')
+    if results.get('provenance'):
+        add(results['provenance'])
     (out / 'REPORT.md').write_text('\n'.join(L) + '\n')
 
 
@@ -1124,11 +1303,14 @@ def agreement(model, b, rows, ref):
 
 
 def disagreements(results):
-    """Every tested part of a claim that fails, per model."""
+    """Every part of a claim that fails, per model (carried claims: their previous lines)."""
     out = []
     texts = claim_texts()
     for m in MODELS:
         for cid, parts in results['claims'][m].items():
+            if isinstance(parts, Carried):
+                out += parts.disagreements
+                continue
             for text, ok, exclusive in parts:
                 if ok is False:
                     out.append(f'**{m}**, {texts[cid][0]}: {text}'
@@ -1136,7 +1318,97 @@ def disagreements(results):
     return out or ['none found by the rules above']
 
 
-def reproduce(out, quick=False, jobs=None, progress=True, reuse_only=False):
+@dataclass
+class Carried:
+    """A claim cell taken from the previous REPORT.md (claims that use no motion class, when
+    the runs behind them are not in data/)."""
+    cell: str
+    disagreements: list
+
+
+def previous_report(path):
+    """What --from-data carries from an existing REPORT.md: {(figures, model): cell},
+    the disagreement lines per figures label, the S1 known-answer rows, the provenance."""
+    path = Path(path)
+    if not path.exists():
+        raise RuntimeError(f'{path} is missing: --from-data re-derives the verdicts of an '
+                           'existing report and carries its Figs 4-6 cells')
+    text = path.read_text()
+    cells, dis, s1_rows = {}, {}, []
+    for line in text.splitlines():
+        cols = line.split(' | ')
+        if line.startswith('| Fig') and len(cols) == 2 + len(MODELS):
+            for m, c in zip(MODELS, cols[2:]):
+                cells[(cols[0][2:], m)] = c.rstrip(' |')
+        elif line.startswith('* **'):
+            dis.setdefault(line.split(':')[0], []).append(line[2:])
+        elif '100/120 r/min:' in line and line.startswith('| '):
+            s1_rows.append(line)
+    prov = text.split('## Provenance', 1)[1] if '## Provenance' in text else ''
+    return {'cells': cells, 'disagreements': dis, 's1_rows': s1_rows,
+            'provenance': prov.split('\n', 1)[1].strip() if prov else ''}
+
+
+def _git(args, cwd):
+    try:
+        return subprocess.run(['git', *args], text=True, capture_output=True, check=True,
+                              timeout=10, cwd=cwd).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return ''
+
+
+def data_commit(files):
+    """(short commit, subject) of the last commit that changed any of the files."""
+    files = [Path(f).resolve() for f in files if Path(f).exists()]
+    if not files:
+        return 'no file', ''
+    cwd = files[0].parent
+    names = [str(f) for f in files]
+    line = _git(['log', '-1', '--format=%h%x09%s', '--', *names], cwd=cwd)
+    if not line:
+        return 'an uncommitted copy', 'not in a git repository'
+    h, _, subject = line.partition('\t')
+    dirty = _git(['status', '--porcelain', '--', *names], cwd=cwd)
+    return h + (' (with uncommitted changes)' if dirty else ''), subject[:100]
+
+
+def static_rows(rows, point_rows, two_windows):
+    """Static-start rows sorted by value, each with its verdict class ('vclass')."""
+    late = {}
+    for p in point_rows:
+        if p['direction'] == 'static':
+            late.setdefault(row_key(p), []).append(
+                (p['x_I_um'], p['y_I_um'], p['x_II_um'], p['y_II_um']))
+    st = _by_direction(rows, 'static')
+    for r in st:
+        pts = late.get(row_key(r))
+        r['vclass'] = verdict_class(r, np.asarray(pts) / UM if pts else None, two_windows)
+    return st
+
+
+def intermittency_series(settings, data, jobs, run=True):
+    """{(model, bearing): {clearance µm: (n, 2) m}}: run and store the series (run=True), or
+    read what data/ holds."""
+    keys = [(m, b) for m in INTERMITTENCY_MODELS for b in (3, 4)]
+    if run:
+        tasks = [(SCENARIO[m], f'bearing_{b}.clearance', c * 1e-6, settings['dt'],
+                  settings['transient_teq'], settings['intermittency_returns'])
+                 for m, b in keys for c in settings['intermittency_um']]
+        done = iter(_map(intermittency_run, tasks, jobs))
+        out = {k: {c: next(done) for c in settings['intermittency_um']} for k in keys}
+        data.mkdir(parents=True, exist_ok=True)
+        for (m, b), series in out.items():
+            write_intermittency(intermittency_path(data, m, b), series)
+        return out
+    return {(m, b): read_intermittency(intermittency_path(data, m, b)) for m, b in keys}
+
+
+def reproduce(out, quick=False, jobs=None, progress=True, reuse_only=False, from_data=False,
+              record_intermittency=False):
+    """from_data: no simulation at all; the verdicts of the tables in <out>/data by the
+    current rules (the Figs 4-6 cells, the S1 checks and the figures that need runs are
+    carried from <out>/REPORT.md). record_intermittency (with from_data): run and store the
+    intermittency series first (a few core-minutes)."""
     settings = QUICK if quick else FULL
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -1144,66 +1416,102 @@ def reproduce(out, quick=False, jobs=None, progress=True, reuse_only=False):
     jobs = jobs or os.cpu_count() or 1
     t0 = time.perf_counter()
     timings = {}
+    previous = previous_report(out / 'REPORT.md') if from_data else None
     specs = [s for m in MODELS for s in s2_specs(m, settings)]
     specs += [s for m in S3_MODELS for s in s3_specs(m, settings)]
     mspec = map_spec(settings) if settings['map'] else None
     if mspec:
         specs.append(mspec)
-    if reuse_only:          # figures and verdicts from the sweep rows already in <out>/data
+    if reuse_only or from_data:     # figures and verdicts from the sweep rows in <out>/data
         paths = sweep_paths(specs, data)
     else:
         paths = run_sweeps(specs, data, jobs, progress=progress, draw=False)
     complete = completeness(specs, data)
     timings['sweeps'] = time.perf_counter() - t0
     t1 = time.perf_counter()
-    # Long S1 runs, run-ups, Poincaré/orbit sections and intermittency series in one pool.
     sec = section_clearances()
-    s1_runs = _map(s1_run, [(m, 9.0 + settings['s1_long_s']) for m in MODELS], jobs)
-    runups = _map(runup, [(m, settings['runup_accel']) for m in MODELS], jobs)
-    sec_tasks = [(SCENARIO[m], f'bearing_{b}.clearance', c * 1e-6, settings['dt'],
-                  settings['transient_teq'], settings['section_teq'])
-                 for m in MODELS for b in S2_BEARINGS[m] for c in sec[b]]
-    sec_out = iter(_map(section_run, sec_tasks, jobs))
-    int_tasks = [(SCENARIO[m], f'bearing_{b}.clearance', c * 1e-6, settings['dt'],
-                  settings['transient_teq'], settings['intermittency_returns'])
-                 for m in INTERMITTENCY_MODELS for b in (3, 4)
-                 for c in settings['intermittency_um']]
-    int_out = iter(_map(intermittency_run, int_tasks, jobs))
+    if from_data:
+        s1_runs = runups = [None] * len(MODELS)
+        sec_out = None
+        int_series = intermittency_series(settings, data, jobs, run=record_intermittency)
+    else:
+        # Long S1 runs, run-ups, Poincaré/orbit sections and intermittency series.
+        s1_runs = _map(s1_run, [(m, 9.0 + settings['s1_long_s']) for m in MODELS], jobs)
+        runups = _map(runup, [(m, settings['runup_accel']) for m in MODELS], jobs)
+        sec_tasks = [(SCENARIO[m], f'bearing_{b}.clearance', c * 1e-6, settings['dt'],
+                      settings['transient_teq'], settings['section_teq'])
+                     for m in MODELS for b in S2_BEARINGS[m] for c in sec[b]]
+        sec_out = iter(_map(section_run, sec_tasks, jobs))
+        int_series = intermittency_series(settings, data, jobs)
     timings['sections and runs'] = time.perf_counter() - t1
     t2 = time.perf_counter()
     ref = paper_fit_reference()
+    texts = claim_texts()
     results = {'claims': {}}
     for mi, model in enumerate(MODELS):
-        res = {'s1': figs_4_5(model, out, s1_runs[mi]),
-               'fig6': fig_6(model, out, settings, runups[mi]), 'campbell': campbell(model, out)}
+        res = {'campbell': campbell(model, out)}
+        claims = {}
+        if from_data:
+            for cid in ('a', 'f'):
+                figs = texts[cid][0]
+                claims[cid] = Carried(previous['cells'].get((figs, model), 'not in the report'),
+                                      previous['disagreements'].get(f'* **{model}**, {figs}',
+                                                                    []))
+            res['s1_files'] = [f'fig04_{model}_s1_inner.png', f'fig05_{model}_s1_outer.png',
+                               f'fig04_{model}_s1_bearing_spectra.png']
+            res['fig6_files'] = [f'fig06_{model}_{n}.png' for n in
+                                 ('waterfall_inner', 'waterfall_inner_log', 'waterfall_outer',
+                                  'waterfall_outer_log', 'orders')]
+            res['s1_measured'] = []
+        else:
+            s1 = figs_4_5(model, out, s1_runs[mi])
+            fig6 = fig_6(model, out, settings, runups[mi])
+            res['s1_files'], res['fig6_files'] = s1['files'], fig6['files']
+            res['s1_measured'] = s1['measured']
+            claims['a'], claims['f'] = claim_a(model, s1), claim_f(fig6)
         bs = S2_BEARINGS[model]
         rows = {b: read_rows(paths[f'{model}_S2-b{b}'][0]) for b in bs}
         pts = {b: read_rows(paths[f'{model}_S2-b{b}'][1]) for b in bs}
+        static = {b: static_rows(rows[b], pts[b], settings['check_transient']) for b in bs}
         res['s2_rows'] = rows
         # Continuation runs carry no lambda: compare starts by geometry, not by class.
         res['coexist'] = {b: coexisting(branch_attractors(rows[b], pts[b]), by_kind=False)
                           for b in bs}
         res['agreement'] = {b: agreement(model, b, rows[b], ref) for b in bs}
-        sections = {b: [(c, next(sec_out)) for c in sec[b]] for b in bs}
-        res['bif_files'] = bifurcation_figures(model, out, rows, pts, res['coexist'], sections)
-        stats = {}
+        if from_data:
+            res['bif_files'] = []
+            for b in bs:
+                bif, pmap = FIG_NAMES[b]
+                path = out / f'{bif}_{model}_bifurcation_b{b}.png'
+                plot_bifurcation(rows[b], pts[b], path, coexist=sorted(res['coexist'][b]),
+                                 title=f'{bif[3:]} ({model}): Poincaré returns every T_eq '
+                                       f'against the clearance of bearing {b}, 10000/12000 '
+                                       'r/min')
+                res['bif_files'] += [path.name, f'{pmap}_{model}_poincare_b{b}.png']
+            res['bif_files'] += [f'fig{no}_{model}_orbits_{rot}_b{b}.png'
+                                 for b, nos in ORBIT_FIGS.items() if b in bs
+                                 for rot, no in zip(('I', 'II'), nos)]
+        else:
+            sections = {b: [(c, next(sec_out)) for c in sec[b]] for b in bs}
+            res['bif_files'] = bifurcation_figures(model, out, rows, pts, res['coexist'],
+                                                   sections)
+        inter = {}
         res['intermittency_files'] = []
         if model in INTERMITTENCY_MODELS:
             for b in (3, 4):
-                series = {c: next(int_out) for c in settings['intermittency_um']}
-                name, stats[b] = intermittency_figure(model, b, out, series,
-                                                      base_period(rows[b]),
-                                                      settings['laminar_tol_um'])
-                res['intermittency_files'].append(name)
-        claims = {'a': claim_a(model, res['s1']), 'f': claim_f(res['fig6'])}
+                series = int_series.get((model, b)) or {}
+                if not series:
+                    continue
+                inter[b] = intermittency_result(series, intermittency_onset(static[b]))
+                res['intermittency_files'].append(
+                    intermittency_figure(model, b, out, series, inter[b]))
         info = {}
-        static = {b: _by_direction(rows[b], 'static') for b in bs}
         claims['b'], info[1] = claim_b(static[1])
         claims['c'], info[2] = claim_c(static[2])
         for b in (3, 4):
             if b in bs:
                 claims[f'd{b}'], info[b] = claim_d(static[b])
-                claims[f'd{b}'].append(intermittency_part(stats.get(b)))
+                claims[f'd{b}'].append(intermittency_part(inter.get(b)))
         res['claim_info'] = info
         claims['r'] = claim_routes(model, res)
         res['jumps'], res['s3_files'] = {}, []
@@ -1232,6 +1540,7 @@ def reproduce(out, quick=False, jobs=None, progress=True, reuse_only=False):
         path = out / f'{mspec.name}.png'
         kinds = plot_map(rows, path, title=map_title(mspec))[1]
         n_run = sum(r['run_s'] or 0 for r in rows)
+        n_firm = sum(r['confidence'] == 'firm' for r in rows)
         results['map'] = {
             'file': path.name, 'csv': Path(paths[mspec.name][0]).name,
             'text': (f'{mspec.scenario}, {len(mspec.values)} clearances × {len(mspec.speeds)} '
@@ -1239,10 +1548,43 @@ def reproduce(out, quick=False, jobs=None, progress=True, reuse_only=False):
                      f'{mspec.transient_teq} T_eq dropped, {mspec.points} returns, no λ: class '
                      f'from the returns, the contraction test and the 0-1 test). Counts: '
                      + ', '.join(f'{k} {v}' for k, v in kinds.items() if v)
-                     + f'. Compute: {n_run / 60:.1f} core-min; run inside the sweep pool '
-                     f'({jobs} workers).')}
+                     + f'; firm {n_firm} of {len(rows)} (one window and no λ per point), so '
+                     f'the map illustrates and decides no verdict. Compute: {n_run / 60:.1f} '
+                     f'core-min; run inside the sweep pool ({jobs} workers).')}
     results['disagreements'] = disagreements(results)
     results['completeness'] = complete
+    if from_data:
+        commit, subject = data_commit([f for pair in paths.values() for f in pair])
+        int_files = [intermittency_path(data, m, b) for m in INTERMITTENCY_MODELS
+                     for b in (3, 4)]
+        int_commit, int_subject = data_commit(int_files)
+        results['from_data'] = {'data_commit': commit, 'data_subject': subject,
+                                's1_rows': previous['s1_rows']}
+        missing = [f'{m} b{b}' for m in INTERMITTENCY_MODELS for b in (3, 4)
+                   if not int_series.get((m, b))]
+        results['provenance'] = (
+            '## Provenance\n\n'
+            f'This report re-derives the verdicts of the sweep tables in `data/` (committed '
+            f'in {commit}: {subject}) by the rules above without simulating: each '
+            f'static-start point\'s '
+            f'confidence and 0-1 K come again from its stored evidence and its window-B returns '
+            f'(`evidence.reassess`). Carried unchanged from the previous report: the Figs 4-6 '
+            f'verdicts and S1 checks (they use no motion class) and the figures that need runs '
+            f'(S1, run-up, Poincaré sections, orbits). Redrawn from the tables: bifurcation '
+            f'diagrams, resonance curves, the map'
+            + (', the intermittency figures' if len(missing) < 4 else '') + '. '
+            + (f'The intermittency series (`data/intermittency_*.csv.gz`, '
+               f'{settings["intermittency_returns"]} '
+               f'returns every T_eq after {settings["transient_teq"]} T_eq from the static '
+               f'equilibrium, at {settings["intermittency_um"][0]:g}-'
+               f'{settings["intermittency_um"][-1]:g} µm) were recorded with '
+               f'`--record-intermittency` and committed in {int_commit} ({int_subject}). '
+               if len(missing) < 4 else '')
+            + (f'No intermittency series in data/ for {", ".join(missing)}: those parts are '
+               f'undecided (`dualrotor reproduce --from-data --record-intermittency` runs '
+               f'them). ' if missing else '')
+            + '\n\nThe previous report\'s account of how the tables were made:\n\n'
+            + (previous['provenance'] or '(none given)') + '\n')
     timings['figures and verdicts'] = time.perf_counter() - t2
     total = time.perf_counter() - t0
     write_report(out, quick, settings, results, timings, total)
@@ -1256,8 +1598,13 @@ def main(argv=None):
                     'the verdict per claim (REPORT.md) and the data (<out>/data, resumable).')
     p.add_argument('--quick', action='store_true',
                    help='coarse grids and short transients (a few minutes on 2 cores)')
-    p.add_argument('--out', required=True,
-                   help='output directory (the repository keeps its copy in docs/results)')
+    p.add_argument('--out', help='output directory (the repository keeps its copy in '
+                                 'docs/results)')
+    p.add_argument('--from-data', metavar='DIR',
+                   help='no simulation: re-derive the verdicts of DIR/data by the current '
+                        'rules and rewrite DIR/REPORT.md (carrying what needs runs)')
+    p.add_argument('--record-intermittency', action='store_true',
+                   help='with --from-data: run and store the intermittency series first')
     p.add_argument('--jobs', type=int, help='worker processes (default: all cores)')
     p.add_argument('--quiet', action='store_true', help='no progress bar')
     p.add_argument('--reuse-data', action='store_true',
@@ -1266,9 +1613,22 @@ def main(argv=None):
     if args.jobs is not None and args.jobs < 1:
         print(f'dualrotor reproduce: --jobs must be >= 1, got {args.jobs}', file=sys.stderr)
         return 2
+    if bool(args.out) == bool(args.from_data):
+        print('dualrotor reproduce: give either --out DIR or --from-data DIR', file=sys.stderr)
+        return 2
+    if args.record_intermittency and not args.from_data:
+        print('dualrotor reproduce: --record-intermittency goes with --from-data',
+              file=sys.stderr)
+        return 2
+    if args.from_data and not (Path(args.from_data) / 'data').is_dir():
+        print(f'dualrotor reproduce: --from-data {args.from_data}: no data/ directory there',
+              file=sys.stderr)
+        return 2
     try:
-        report, total = reproduce(args.out, args.quick, args.jobs, not args.quiet,
-                                  reuse_only=args.reuse_data)
+        report, total = reproduce(args.out or args.from_data, args.quick, args.jobs,
+                                  not args.quiet, reuse_only=args.reuse_data,
+                                  from_data=bool(args.from_data),
+                                  record_intermittency=args.record_intermittency)
     except (OSError, RuntimeError) as exc:
         print(f'dualrotor reproduce: {exc}', file=sys.stderr)
         return 1
