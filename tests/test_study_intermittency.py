@@ -153,3 +153,15 @@ def test_power_law_fit_recovers_a_known_exponent_and_its_error():
 def test_intermittency_refuses_values_all_below_the_onset():
     with pytest.raises(AnalysisError, match='past the onset'):
         intermittency({1.0: np.arange(50.0)}, onset=2.0)
+
+
+def test_a_series_still_converging_to_its_orbit_is_left_out():
+    # A P2 orbit approached geometrically: its early returns look like bursts, its late ones
+    # like a laminar phase, and neither is intermittency.
+    n = np.arange(2000)
+    converging = np.resize([0.0, 1.0], 2000) + 0.5 * 0.995 ** n * np.cos(2.0 * n)
+    eps = np.array([2e-7, 8e-7, 3.2e-6, 1.28e-5])
+    series = {-(R_SADDLE_NODE_3 - e): _logistic(R_SADDLE_NODE_3 - e, 200_000) for e in eps}
+    series[-(R_SADDLE_NODE_3 - 5e-5)] = converging
+    res = intermittency(series, onset=-R_SADDLE_NODE_3)
+    assert res.settling == (-(R_SADDLE_NODE_3 - 5e-5),) and len(res.distance) == 4

@@ -243,6 +243,7 @@ class Intermittency:
     exponent_err: float               # standard error of the fitted exponent
     tol: float
     checks: dict                      # name -> bool
+    settling: tuple = ()              # values left out: their series still converges
 
     @property
     def type_i(self):
@@ -254,7 +255,7 @@ class Intermittency:
                 'length_cv': self.length_cv.tolist(), 'n_phases': self.n_phases.tolist(),
                 'fraction': self.fraction.tolist(), 'exponent': self.exponent,
                 'exponent_err': self.exponent_err, 'tol': self.tol, 'checks': self.checks,
-                'type_i': self.type_i}
+                'settling': list(self.settling), 'type_i': self.type_i}
 
 
 TYPE_I_EXPONENT = 0.5
@@ -276,6 +277,19 @@ def fit_power_law(eps, mean, sem):
     return float(-coef[1]), float(np.sqrt(cov[1, 1] * max(1.0, chi2)))
 
 
+def settling(series, period=None, ratio=0.1):
+    """True when the repeat error over the base period still falls tenfold from the first to
+    the last quarter of the record: an orbit being reached, whose "laminar" stretches are its
+    transient."""
+    x = _as_returns(series)
+    k = base_period(x) if period is None else int(period)
+    err = _repeat_error(x, k)
+    q = len(err) // 4
+    if q < 2:
+        return False
+    return bool(np.median(err[-q:]) < ratio * np.median(err[:q]))
+
+
 def intermittency(series_by_value, onset, tol=None, period=None, min_phases=5, max_err=0.15,
                   min_cv=0.25):
     """Laminar statistics of return series past an onset (a value where periodic motion is
@@ -283,7 +297,8 @@ def intermittency(series_by_value, onset, tol=None, period=None, min_phases=5, m
     onset are ignored. tol: the laminar channel's width (unit of the series; default 1 % of
     the largest repeat error over the base period in any series, one width for all values);
     period: None adapts the base period to each value. A value enters the fit with at least
-    ``min_phases`` complete laminar phases.
+    ``min_phases`` complete laminar phases and a settled series (``settling``: values whose
+    record still converges to an orbit are left out and listed).
 
     checks: 'scaling' (the fitted exponent within 2 standard errors of 1/2, the error at most
     max_err, three or more values), 'falling' (the laminar fraction falls with the distance
@@ -294,6 +309,8 @@ def intermittency(series_by_value, onset, tol=None, period=None, min_phases=5, m
     if not vals:
         raise AnalysisError('intermittency statistics need series at values past the onset '
                             f'{onset:g}; got none')
+    unsettled = tuple(v for v in vals if settling(series_by_value[v], period))
+    vals = [v for v in vals if v not in unsettled]
     if tol is None:
         # The channel is scaled by the bursts (the largest repeat error over the base
         # period), not by the range, which a large base orbit would set.
@@ -326,4 +343,4 @@ def intermittency(series_by_value, onset, tol=None, period=None, min_phases=5, m
         checks['falling'] = bool(slope < 0 and frac[0] - frac[-1] >= 0.1)
         checks['irregular'] = bool(np.median(cv) >= min_cv)
     return Intermittency(float(onset), eps, per.astype(int), mean, cv, n_ph.astype(int), frac,
-                         exponent, err, float(tol), checks)
+                         exponent, err, float(tol), checks, unsettled)

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
-from matplotlib.ticker import MaxNLocator
+from matplotlib.ticker import MaxNLocator, NullFormatter, ScalarFormatter
 
 from dualrotor_ros.analysis import plots
 from dualrotor_ros.analysis.chaos import intermittency, laminar_phases, return_map
@@ -636,11 +636,15 @@ def intermittency_figure(model, b, out, series, res):
             # Both lines through the points' geometric mean.
             gm_e, gm_l = (np.exp(np.mean(np.log(v))) for v in (res.distance, res.mean_length))
             ax_l.plot(e, gm_l * (e / gm_e) ** -res.exponent, lw=0.8,
-                      label=f'fit: ε^-{res.exponent:.2f} ± {res.exponent_err:.2f}')
+                      label=f'fit: exponent {round(res.exponent, 2) + 0.0:.2f} '
+                            f'± {res.exponent_err:.2f}')
             ax_l.plot(e, gm_l * (e / gm_e) ** -0.5, lw=0.6, ls='--', color='0.5',
-                      label='type I: ε^-1/2')
+                      label='type I: exponent 0.5')
         ax_l.set_xscale('log')
         ax_l.set_yscale('log')
+        for axis in (ax_l.xaxis, ax_l.yaxis):
+            axis.set_major_formatter(ScalarFormatter())
+            axis.set_minor_formatter(NullFormatter())
         ax_l.legend(fontsize=6)
         ax_f.plot(res.distance, res.fraction, 'o-', ms=3)
     else:
@@ -929,16 +933,24 @@ def intermittency_part(res):
         return ('intermittency: no return series past the onset in the data', None, False)
     if isinstance(res, str):
         return (f'intermittency: {res}', False, False)
-    cols = zip(res.distance, res.period, res.mean_length, res.length_cv, res.n_phases,
-               res.fraction)
-    used = ', '.join(f'{e:.2g} µm: P{k} l̄ {m:.1f} (CV {cv:.2f}, {n} phases, laminar '
-                     f'{f:.2f})' for e, k, m, cv, n, f in cols)
-    exp = ('exponent n/a (fewer than 3 clearances with 5 laminar phases)'
-           if not np.isfinite(res.exponent)
-           else f'mean laminar length ∝ ε^-{res.exponent:.2f} ± {res.exponent_err:.2f}')
+    n = len(res.distance)
+    if n:
+        periods = ', '.join(f'P{k}' for k in sorted(set(int(k) for k in res.period)))
+        used = (f'{n} clearance(s) with 5 or more complete laminar phases at ε '
+                f'{res.distance.min():.2g}-{res.distance.max():.2g} µm, base period {periods}, '
+                f'mean laminar length {res.mean_length.min():.1f}-{res.mean_length.max():.1f} '
+                f'returns, laminar fraction {res.fraction[0]:.2f} → {res.fraction[-1]:.2f}, '
+                f'median CV of the lengths {np.median(res.length_cv):.2f}')
+    else:
+        used = 'no clearance with 5 complete laminar phases'
+    if res.settling:
+        used += ('; left out, still converging to an orbit: '
+                 + ', '.join(f'{v:g}' for v in res.settling) + ' µm')
+    exp = ('exponent not fitted (fewer than 3 such clearances)' if not np.isfinite(res.exponent)
+           else f'fitted exponent {round(res.exponent, 2) + 0.0:.2f} ± {res.exponent_err:.2f} '
+           '(type I: 0.5)')
     checks = ', '.join(f'{k} {"yes" if v else "no"}' for k, v in res.checks.items())
-    return (f'intermittency past the onset {res.onset:g} µm (ε = distance from it: '
-            f'{used or "no clearance with 5 complete laminar phases"}; {exp}'
+    return (f'intermittency past the onset {res.onset:g} µm ({used}; {exp}'
             + (f'; {checks}' if checks else '') + ')', res.type_i, False)
 
 
@@ -1153,7 +1165,9 @@ def write_report(out, quick, settings, results, timings, total_s):
         'ε^-a with a within two standard errors of 1/2, the error at most 0.15, on three or '
         'more clearances with five complete laminar phases; the laminar fraction falling past '
         'the onset; the laminar lengths scattered, coefficient of variation at least 0.25, as '
-        'chaotic reinjection scatters them and a torus does not), a periodic response = '
+        'chaotic reinjection scatters them and a torus does not; a clearance whose repeat '
+        'error still falls tenfold over its record is converging to an orbit and left out), '
+        'a periodic response = '
         f'non-repeat over one T_eq below {RULES["nonrepeat_periodic"]:g}, growth = a factor '
         f'{RULES["order_growth"]:g}, a bend = the peak moving by {RULES["bend_rpm"]:g} r/min.\n')
     add('### Where the reconstruction and the paper disagree\n')
