@@ -101,13 +101,14 @@ def test_exact_period_two_with_rounding_noise_has_a_small_zero_one_k():
     assert zero_one_test(noise, min_samples=40).K > 0.5
 
 
-def test_periodic_is_firm_only_when_window_a_repeats_too():
+def test_periodic_after_a_contracting_first_window_is_firm_and_a_torus_first_is_not():
     p2 = np.zeros((80, 4))
     p2[::2, 0] = 1e-6
     decay = np.zeros((40, 4))
     decay[:, 0] = 1e-6 * 0.9 ** np.arange(40) + np.resize([0.0, 1e-6], 40)
     label, _, ev = assess(decay, p2[40:], lam=-5.0)
-    assert label == 'P2' and ev['class_first'] == 'P~' and ev['confidence'] == 'weak'
+    assert label == 'P2' and ev['class_first'] == 'P~' and ev['confidence'] == 'firm'
+    assert assess(_torus(40), p2[40:], lam=0.1)[0] == 'U'
 
 
 def test_reassess_from_a_csv_row_gives_the_confidence_assess_gave():

@@ -1,8 +1,8 @@
 """How sure a motion class is, and whether two runs ended on the same attractor.
 
 ``assess`` combines what each kind of motion must show (docs/model.md §9-10):
-  * periodic (Pk): the returns repeat within 2 nm in both windows, the second after a
-    doubled transient;
+  * periodic (Pk): the returns repeat within 2 nm in window B, after a doubled transient,
+    with window A periodic or still contracting towards it (P~);
   * quasi-periodic: a closed Poincaré curve, the strongest line of the return series
     incommensurate with the section, and lambda within its uncertainty of zero;
   * chaotic: lambda > 0 by more than twice its standard error, a flat (broadband) spectrum of
@@ -82,8 +82,8 @@ def is_firm(g, two_windows, first_group, curve_passed, commensurate, flatness, l
             k01):
     """Whether a class of group g has all of its kind's evidence (module docstring)."""
     err = lam_err if lam_err is not None and math.isfinite(lam_err) else 0.0
-    if g == 'P':
-        return bool(two_windows and first_group == 'P')
+    if g == 'P':                # window A periodic or contracting towards it (P~)
+        return bool(two_windows and first_group in ('P', '~'))
     if g == 'Q':
         return bool(curve_passed and commensurate is False and flatness is not None
                     and flatness < FLAT_BROADBAND and lam is not None
