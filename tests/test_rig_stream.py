@@ -14,19 +14,11 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
 
 from test_rig_support import (Probe, RigProcess, assert_contiguous, assert_pacing_account,
-                              block_samples, rig_diagnostics, stamp_ns)
+                              block_samples, measured_rtf, rig_diagnostics, stamp_ns)
 from dualrotor_ros import topics as T
 
 DOMAIN = 70
 RECORD_S = 10.0
-
-
-def measured_rtf(blocks):
-    """Sim seconds per wall second of arrival: the least-squares slope over all blocks (one
-    late delivery to this process at either end does not decide it)."""
-    arrival = np.array([t for t, _ in blocks])
-    sim = np.array([stamp_ns(m) for _, m in blocks]) * 1e-9
-    return np.polyfit(arrival - arrival[0], sim - sim[0], 1)[0]
 
 
 @pytest.fixture(scope='module')

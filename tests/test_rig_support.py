@@ -268,6 +268,25 @@ def speeds_from(received):
             np.array([list(m.velocity) for _, m in js]))
 
 
+def measured_rtf(blocks):
+    """Sim seconds per wall second of arrival: the least-squares slope over all blocks (one
+    late delivery to this process at either end does not decide it)."""
+    arrival = np.array([t for t, _ in blocks])
+    sim = np.array([stamp_ns(m) for _, m in blocks]) * 1e-9
+    return np.polyfit(arrival - arrival[0], sim - sim[0], 1)[0]
+
+
+def assert_real_time(received, rtf=1.0):
+    """assert_pacing_account over the window, and with no slip in it the rate of the blocks'
+    arrival here within 5 % of rtf. Returns (sim s, slipped s, wall s)."""
+    account = assert_pacing_account(received, rtf)
+    if account[1] == 0:
+        achieved = measured_rtf(received.get(T.DISPLACEMENT))
+        assert abs(achieved - rtf) <= 0.05 * rtf, (
+            f'real-time factor {achieved:.4f} of {rtf:g} and no slip reported')
+    return account
+
+
 def timed_rig_diagnostics(received):
     """(arrival s here, status, values) of the rig's diagnostics."""
     return [(t, *diagnostic_values(m)) for t, m in received.get(T.DIAGNOSTICS)

@@ -37,6 +37,14 @@ def slope_between(t, rpm, low, high):
     return np.polyfit(t[inside], rpm[inside], 1)[0]
 
 
+def wait_until_seen(probe, rotor, rpm):
+    """Until the probe's joint_states show the rotor at rpm: a starved test process may lag
+    behind the ramp tool that saw it already."""
+    probe.wait_for(lambda: len(speeds_from(probe.received)[1]) and abs(
+        speeds_from(probe.received)[1][-1, rotor] * RPM - rpm) < 1e-6, 30.0,
+        f'the probe to see {rpm} r/min')
+
+
 def cpu_hogs(n):
     return [subprocess.Popen([sys.executable, '-c', 'while 1: pass']) for _ in range(n)]
 
@@ -88,6 +96,7 @@ def test_monitor_and_ramp_on_the_live_rig(tmp_path):
         probe.clear()
         done = run_tool('ramp', '--rotor', 'inner', '--to-rpm', '10900', '--rate-rpm-per-s', '300')
         assert done.returncode == 0, done.stderr
+        wait_until_seen(probe, 0, 10900.0)
         t, w = speeds_from(probe.received)
         rpm = w[:, 0] * RPM
         assert rpm[-1] == pytest.approx(10900.0, abs=1e-6)
@@ -111,6 +120,7 @@ def check_profile(probe, tmp_path):
     probe.clear()
     done = run_tool('ramp', '--profile', str(profile))
     assert done.returncode == 0, done.stderr
+    wait_until_seen(probe, 1, 11500.0)
     t, w = speeds_from(probe.received)
     rpm = w * RPM
     assert rpm[-1] == pytest.approx([9500.0, 11500.0], abs=1e-6)
@@ -139,6 +149,7 @@ def test_ramps_are_exact_beside_two_cpu_hogs(tmp_path):
                               env=ros_env(HOG_DOMAIN), cwd=REPO, capture_output=True, text=True,
                               timeout=120)
         assert done.returncode == 0, done.stderr
+        wait_until_seen(probe, 0, 11000.0)
         t, w = speeds_from(probe.received)
         rpm = w[:, 0] * RPM
         assert rpm[-1] == pytest.approx(11000.0, abs=1e-6)

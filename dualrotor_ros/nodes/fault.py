@@ -35,6 +35,8 @@ from std_msgs.msg import String
 from dualrotor_ros import faults as F
 from dualrotor_ros import topics as T
 from dualrotor_ros.fleet import NAMESPACE_HELP, namespaced_argv
+from dualrotor_ros.nodes.lifecycle import (ArgumentError, init_rclpy, install_tool_signals,
+                                           raise_if_stopped)
 
 
 # The first defect or rub switches the rig to its fault kernel: loaded from numba's cache, or
@@ -159,6 +161,7 @@ class FaultTool(Node):
         while not predicate():
             if time.monotonic() > deadline:
                 return False
+            raise_if_stopped()
             rclpy.spin_once(self, timeout_sec=0.05)
         return True
 
@@ -286,6 +289,7 @@ class FaultTool(Node):
         last, stalled_since = None, time.monotonic()
         self.wait_clock(timeout)
         while self.clock_s < t_s:
+            raise_if_stopped()
             rclpy.spin_once(self, timeout_sec=0.02)
             if self.clock_s != last:
                 last, stalled_since = self.clock_s, time.monotonic()
@@ -418,10 +422,11 @@ def main(args=None):
     except (FaultToolError, F.ScheduleError) as exc:
         print(f'fault: error: {one_line(exc)}', file=sys.stderr)
         return 2
-    launch_guard.release()
+    # SIGINT/SIGTERM from here on stop the tool at its next spin (no traceback from rclpy).
+    install_tool_signals()
     node = None
     try:
-        rclpy.init(args=argv)
+        init_rclpy(argv)
         node = FaultTool(a.node)
         if schedule is not None:
             node.cmd_schedule(a.schedule, a.relative, a.timeout)
@@ -432,6 +437,9 @@ def main(args=None):
         else:
             node.cmd_show(a.timeout)
         return 0
+    except ArgumentError as exc:
+        print(f'fault: error: {exc}', file=sys.stderr)
+        return 2
     except FaultToolError as exc:
         print(f'fault: error: {exc}', file=sys.stderr)
         return 1

@@ -5,6 +5,10 @@ come at ~370/s. An Intake holds its subscriptions on a node that no executor wai
 `drain()` (called from a timer or a loop, every few tens of ms) takes everything queued and
 hands it to the callbacks. DDS stamps the receive time, so batching does not move it.
 Uses `take_message` on the subscription handle, the private API the recorder uses too.
+
+`destroy()` may come from another thread than `drain()` (the life cycle's shutdown while the
+executor runs the drain timer): both take one lock, so a drain never touches a subscription
+being destroyed, and after destroy() drain() and subscribe() do nothing.
 """
 import threading
 
@@ -16,30 +20,42 @@ class Intake:
     def __init__(self, owner, name):
         self.node = Node(name, namespace=owner.get_namespace(), context=owner.context)
         self.subscriptions = []    # [subscription, msg_type, raw, callback]
-        self.lock = threading.Lock()
+        # Re-entrant: a callback may subscribe (a topic discovered while draining).
+        self.lock = threading.RLock()
+        self.closed = False
 
     def subscribe(self, msg_type, topic, callback, qos, raw=False):
-        """callback(msg, info) for raw=False, callback(bytes, info) for raw=True."""
-        sub = self.node.create_subscription(msg_type, topic, lambda *_: None, qos, raw=raw)
+        """callback(msg, info) for raw=False, callback(bytes, info) for raw=True; None once
+        destroyed."""
         with self.lock:
+            if self.closed:
+                return None
+            sub = self.node.create_subscription(msg_type, topic, lambda *_: None, qos, raw=raw)
             self.subscriptions.append((sub, msg_type, raw, callback))
         return sub
 
     def drain(self):
-        """Deliver every queued message; returns how many."""
+        """Deliver every queued message; returns how many (0 once destroyed)."""
         count = 0
         with self.lock:
-            subscriptions = list(self.subscriptions)
-        for sub, msg_type, raw, callback in subscriptions:
-            with sub.handle:
-                take = sub.handle.take_message
-                while True:
-                    taken = take(msg_type, raw)
-                    if taken is None:
-                        break
-                    callback(*taken)
-                    count += 1
+            if self.closed:
+                return 0
+            for sub, msg_type, raw, callback in list(self.subscriptions):
+                with sub.handle:
+                    take = sub.handle.take_message
+                    while True:
+                        taken = take(msg_type, raw)
+                        if taken is None:
+                            break
+                        callback(*taken)
+                        count += 1
         return count
 
     def destroy(self):
-        self.node.destroy_node()
+        """Destroy the subscriptions, after a drain in progress has finished."""
+        with self.lock:
+            if self.closed:
+                return
+            self.closed = True
+            self.subscriptions = []
+            self.node.destroy_node()

@@ -5,9 +5,16 @@ Imported first by each node module (before rclpy). The handler only goes in when
 is that console script (so importing a node module in a test changes nothing) and stays until
 something installs its own: run_node's lifecycle; ramp and fault call release() first.
 Nothing is open yet while it can fire, so leaving at once loses nothing.
+
+Before this runs, CPython's own start-up (site, the editable install's finder: 10-300 ms) turns
+a SIGINT into a traceback that no project code can catch. A launcher that must be quiet from
+the first instant starts the script with SIGINT and SIGTERM blocked: they stay pending, and this
+module unblocks them once its handler is in (a pending SIGINT then exits quietly, a SIGTERM
+ends the process by its default action). It uses the C module `_signal`: importing `signal`
+(its enums) took up to 0.3 s on a loaded machine, unguarded.
 """
+import _signal as signal
 import os
-import signal
 import sys
 
 NODE_SCRIPTS = frozenset(('rig', 'recorder', 'replay', 'ramp', 'monitor', 'fault',
@@ -25,13 +32,16 @@ def is_node_script(argv0):
 
 
 def install():
-    """Install the quiet handler when running as a node script; True if it was installed."""
+    """Install the quiet handler when running as a node script; True if it was installed.
+    Then unblock SIGINT/SIGTERM if the launcher blocked them (they are delivered now)."""
     if not is_node_script(sys.argv[0] if sys.argv else ''):
         return False
-    if signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
-        return False          # someone chose a handler already (e.g. SIG_IGN from a launcher)
-    signal.signal(signal.SIGINT, _quiet_exit)
-    return True
+    installed = signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    if installed:   # else someone chose a handler already (e.g. SIG_IGN from a launcher)
+        signal.signal(signal.SIGINT, _quiet_exit)
+    if hasattr(signal, 'pthread_sigmask'):
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+    return installed
 
 
 def release():

@@ -8,9 +8,11 @@
    readable and hold a YAML mapping of node names to `ros__parameters` mappings; any other
    argument rclpy refuses (`-p foo`, a trailing `-r`) gives one line, not an RCLError traceback
    (rcl's own error log line is swallowed). Exit code 2.
-2. rclpy starts without its signal handlers. Until the node exists Ctrl-C ends the start
-   quietly (exit 130); after that SIGINT/SIGTERM only set a stop event, so nothing is
-   interrupted in the middle of a callback or of the shutdown.
+2. rclpy starts without its signal handlers. SIGINT/SIGTERM only set a stop event, so nothing
+   is interrupted in the middle of a callback, of building the node (a recorder's half-open
+   bag) or of the shutdown; a node built after a signal goes straight to step 5. Only inside
+   `interruptible()` (the rig's kernel load, which may compile for minutes) does a signal end
+   the start at once (KeyboardInterrupt, exit 130).
 3. `node_factory()` builds the node. An exception of a type in `errors` (or a parameter of the
    wrong type/value, which rclpy raises while declaring) is one line `NAME: error: ...`, exit 1.
 4. An executor (single-threaded) serves the node's callbacks on a side thread, in a blocking
@@ -18,8 +20,17 @@
    main thread calls it (the recorder's drain loop) and the process ends when it returns;
    otherwise the main thread waits for the stop event. `on_start(node, stop)`, if given, runs
    on the main thread first (the rig starts its stepping thread there).
-5. At stop: `node.close()` if the node has one (errors in `errors` are one line, exit 1), then
-   the executor thread ends, the executor and the node are destroyed, rclpy shut down.
+5. At stop: the node's timers are cancelled and the executor thread ends (its callback in
+   progress finishes), then `node.close()` if the node has one (errors in `errors` are one
+   line, exit 1), then the executor and the node are destroyed, rclpy shut down. So no timer
+   or intake drain runs while close() destroys what it uses.
+
+`interruptible()` is a context manager for a long, side-effect-free part of a node's start.
+
+The one-shot tools (ramp, fault) call `install_tool_signals()` instead of letting rclpy.init
+install its handlers: SIGINT/SIGTERM only set `TOOL_STOP`, and the tools' spin loops call
+`raise_if_stopped()`, so the KeyboardInterrupt comes out of the tool's own code, never from
+inside rclpy or a `finally` that is cleaning up.
 
 `say_if_slow(after_s, say)` is a context manager that calls `say()` once if its block is still
 running after `after_s` seconds: the rig's first start compiles the model's kernels and would
@@ -47,6 +58,20 @@ EXIT_INTERRUPTED = 130
 
 _PR_SET_NAME = 15   # linux/prctl.h
 _LIBC = None
+_INTERRUPTIBLE = threading.Event()   # set inside interruptible()
+TOOL_STOP = threading.Event()        # a one-shot tool was asked to stop
+
+
+def install_tool_signals():
+    """SIGINT/SIGTERM set TOOL_STOP (for ramp and fault; see the module docstring)."""
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: TOOL_STOP.set())
+
+
+def raise_if_stopped():
+    """KeyboardInterrupt here, at a point the tool chose, once a signal came."""
+    if TOOL_STOP.is_set():
+        raise KeyboardInterrupt
 
 
 def name_native_thread():
@@ -61,6 +86,17 @@ def name_native_thread():
         _LIBC.prctl(_PR_SET_NAME, threading.current_thread().name.encode()[:15], 0, 0, 0)
     except (OSError, AttributeError):
         pass
+
+
+@contextlib.contextmanager
+def interruptible():
+    """Inside this block (main thread, while the node is being built) SIGINT/SIGTERM raise
+    KeyboardInterrupt: for a wait that holds nothing a shutdown would have to finish."""
+    _INTERRUPTIBLE.set()
+    try:
+        yield
+    finally:
+        _INTERRUPTIBLE.clear()
 
 
 @contextlib.contextmanager
@@ -171,9 +207,10 @@ class Lifecycle:
             signal.signal(signum, handler)
 
     def on_signal(self, signum, frame):
-        if self.node is None:
-            raise KeyboardInterrupt   # still starting: end the start (caught by run_node)
         self.request_stop()
+        if self.node is None and _INTERRUPTIBLE.is_set():
+            _INTERRUPTIBLE.clear()
+            raise KeyboardInterrupt   # a long start-up wait: end it (caught by run_node)
 
     def request_stop(self):
         self.stop.set()
@@ -222,8 +259,10 @@ def run_node(name, node_factory, args=None, *, errors=(), on_start=None):
             return EXIT_ERROR
         except KeyboardInterrupt:
             return EXIT_INTERRUPTED
-        life.wake = node.create_guard_condition(lambda: None)
         life.node = node
+        if life.stop.is_set():
+            return code   # stopped while starting: straight to the shutdown below
+        life.wake = node.create_guard_condition(lambda: None)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         server = threading.Thread(target=life.serve, args=(executor,), name=f'{name}-executor',
@@ -241,15 +280,19 @@ def run_node(name, node_factory, args=None, *, errors=(), on_start=None):
         code = EXIT_ERROR
     finally:
         life.node = node if node is not None else object()   # no KeyboardInterrupt from here
+        _INTERRUPTIBLE.clear()
         life.request_stop()
+        if node is not None:
+            for timer in list(node.timers):
+                timer.cancel()
+        if server is not None:
+            server.join(timeout=5.0)
         if node is not None and hasattr(node, 'close'):
             try:
                 node.close()
             except tuple(errors) as exc:
                 _error(name, exc)
                 code = EXIT_ERROR
-        if server is not None:
-            server.join(timeout=5.0)
         if executor is not None:
             executor.shutdown()
         if node is not None:

@@ -44,6 +44,8 @@ from std_msgs.msg import Float64, Float64MultiArray, String
 from dualrotor_ros import topics as T
 from dualrotor_ros.cliargs import (YamlFileError, existing_file, float_in_range, load_yaml_file,
                                    positive_float)
+from dualrotor_ros.nodes.lifecycle import (ArgumentError, init_rclpy, install_tool_signals,
+                                           raise_if_stopped)
 from dualrotor_ros.units import RAD_S_PER_RPM, RPM_PER_RAD_S
 from dualrotor_ros.fleet import NAMESPACE_HELP, namespaced_argv
 
@@ -128,6 +130,7 @@ class Ramp(Node):
         self.clock_s = None       # the rig's sim time, latest /clock
         self.reset_seen = False
         self.limits = None        # rig_info parameters
+        self.active = None        # the rotor of a ramp request the rig is running
         self.create_subscription(JointState, T.JOINT_STATES, self.on_joints, 100)
         self.create_subscription(Clock, T.CLOCK, self.on_clock, 10)
         self.create_subscription(String, T.RIG_INFO, self.on_info, QoSProfile(
@@ -154,13 +157,15 @@ class Ramp(Node):
     def spin_for(self, seconds):
         end = time.monotonic() + seconds
         while time.monotonic() < end:
-            rclpy.spin_once(self, timeout_sec=max(0.0, end - time.monotonic()))
+            raise_if_stopped()
+            rclpy.spin_once(self, timeout_sec=min(0.05, max(0.0, end - time.monotonic())))
 
     def wait_for_rig(self, timeout):
         """Until the rig subscribes to our topics and its speeds, clock and limits are known."""
         pubs = self.pubs if self.wall_clock else self.ramp_pubs
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
+            raise_if_stopped()
             rclpy.spin_once(self, timeout_sec=0.05)
             if (all(p.get_subscription_count() > 0 for p in pubs.values())
                     and all(p.get_subscription_count() > 0 for p in self.pubs.values())
@@ -224,6 +229,7 @@ class Ramp(Node):
         joint_states shows the rotor at the target; returns the sim time it got there."""
         r = T.ROTORS.index(rotor)
         self.joints = []
+        self.active = rotor
         sent = -math.inf
         last_report = time.monotonic()
         while True:
@@ -238,6 +244,7 @@ class Ramp(Node):
             there = [k for k, (_, w) in enumerate(self.joints)
                      if math.isclose(w[r], target, rel_tol=1e-12, abs_tol=1e-12)]
             if there:
+                self.active = None
                 k = there[0]
                 t1 = self.joints[k][0]
                 if k == 0 or rate is None:
@@ -262,6 +269,17 @@ class Ramp(Node):
                                f'{rate:g} r/min/s ({abs(to_rpm - start_rpm) / rate:.1f} s of '
                                f'rig time, run by the rig)')
         return self.go_to(rotor, to_rpm * RAD_S_PER_RPM, rate * RAD_S_PER_RPM)
+
+    def hold_here(self):
+        """Interrupted: the rig would run a ramp request on to its target; hold the rotor at
+        the speed it has reached instead (a plain setpoint, as a streamed ramp stops)."""
+        if self.active is None or self.speeds_rpm is None:
+            return
+        rotor, self.active = self.active, None
+        self.publish(rotor, self.speeds_rpm[T.ROTORS.index(rotor)])
+        end = time.monotonic() + 0.3   # for the reliable setpoint to reach the rig
+        while time.monotonic() < end:
+            rclpy.spin_once(self, timeout_sec=0.05)
 
     # -- on the wall clock (setpoints streamed from here) ----------------------------------
     def stream_ramp(self, step):
@@ -354,10 +372,11 @@ def main(args=None):
     except ProfileError as exc:
         print(f'ramp: error: {exc}', file=sys.stderr)
         return 2
-    launch_guard.release()
+    # SIGINT/SIGTERM from here on stop the tool at its next spin (no traceback from rclpy).
+    install_tool_signals()
     node = None
     try:
-        rclpy.init(args=argv)
+        init_rclpy(argv)
         node = Ramp(steps, a.publish_rate, a.wall_clock)
         if not node.wait_for_rig(a.timeout):
             print(f'ramp: error: no rig (setpoint and ramp subscribers, joint_states, /clock'
@@ -368,10 +387,15 @@ def main(args=None):
         node.spin_for(0.5)   # let the last reliable setpoints reach the rig
         node.get_logger().info('ramp done')
         return 0
+    except ArgumentError as exc:
+        print(f'ramp: error: {exc}', file=sys.stderr)
+        return 2
     except RigError as exc:
         print(f'ramp: error: {exc}', file=sys.stderr)
         return 1
     except (KeyboardInterrupt, ExternalShutdownException):
+        if node is not None:
+            node.hold_here()
         return 130
     finally:
         if node is not None:

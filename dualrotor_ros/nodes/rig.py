@@ -91,7 +91,8 @@ from dualrotor_ros.model import (PARAMETER_SPECS, ParameterError,
                                  SimulationDiverged, Simulator, load_parameters)
 from dualrotor_ros.model.parameters import StepSizeWarning
 from dualrotor_ros.model.statics import StaticSolveError
-from dualrotor_ros.nodes.lifecycle import name_native_thread, run_node, say_if_slow
+from dualrotor_ros.nodes.lifecycle import (interruptible, name_native_thread, run_node,
+                                           say_if_slow)
 from dualrotor_ros.pacing import Pacer
 from dualrotor_ros.units import RPM_PER_RAD_S
 
@@ -190,7 +191,7 @@ class Rig(Node):
         # later must not stall the stream for a compile. The first block is published first.
         # A cache hit takes about 1 s, so 3 s of silence means a compile: say so, or a first
         # start looks hung.
-        with say_if_slow(3.0, lambda: self.get_logger().info(
+        with interruptible(), say_if_slow(3.0, lambda: self.get_logger().info(
                 'compiling the model kernels: the first start after an install or a change to '
                 'them, a few minutes (longer on a loaded machine); later starts load them from '
                 "numba's cache")):
