@@ -54,7 +54,7 @@ ALWAYS_INLINE double ball_force(double cb, double d)
  * element j's deflection is a C_j + b S_j - gamma with a, b the components of Delta, so the
  * loop sums U = sum q_j C_j, V = sum q_j S_j and turns (U, V) back once: no dependency chain
  * between the elements, and with an even count element j + N_b / 2 (the opposite one, at
- * -C_j, -S_j) shares element j's products. */
+ * -C_j, -S_j) shares element j's products and its law evaluation. */
 ALWAYS_INLINE dr_force bearing_force(double dx, double dy, double c0, double s0,
                                      const double *b, const dr_ring *restrict ring)
 {
@@ -64,12 +64,15 @@ ALWAYS_INLINE dr_force bearing_force(double dx, double dy, double c0, double s0,
     const double *restrict C = ring->c, *restrict S = ring->s;
     double u = 0.0, v = 0.0, load = 0.0;
     if (b[B_EXP] == 1.5 && nb % 2 == 0) {
+        /* Of a pair at +-p along (C_j, S_j) at most one touches (gamma >= 0): the one on the
+         * side of p, with force f(|p| - gamma); so one law evaluation per pair. */
         for (int j = 0; j < nb / 2; ++j) {
             const double p = a * C[j] + bb * S[j];
-            const double q1 = ball_force(cb, p - gamma), q2 = ball_force(cb, -p - gamma);
-            u += (q1 - q2) * C[j];
-            v += (q1 - q2) * S[j];
-            load += q1 + q2;
+            const double q = ball_force(cb, fabs(p) - gamma);
+            const double qs = copysign(q, p);
+            u += qs * C[j];
+            v += qs * S[j];
+            load += q;
         }
     } else if (b[B_EXP] == 1.5) {
         for (int j = 0; j < nb; ++j) {
