@@ -1,8 +1,12 @@
 """Driving the live rig from another process: the drive follows a setpoint at the configured
-acceleration, bad setpoints and parameter sets are refused with the limit and the rig carries on,
+acceleration and a ramp request at its own rate on the sim clock (through a parameter change,
+back to the drive's limit at the next setpoint), bad setpoints, ramp requests and parameter sets
+are refused with the limit and the rig carries on,
 a clearance change on the running rig changes the response, the outer rotor follows the inner
-one with a speed ratio, pause pauses, reset resets. One rig is shared by the tests of this
-module; each test leaves the parameters it changed as it found them."""
+one with a speed ratio, pause pauses, reset resets, and after a resume or a reset the rig runs at
+real time again by its own account and by the blocks' arrival (test_rig_support.assert_real_time).
+One rig is shared by the tests of this module; each test leaves the parameters it changed as it
+found them."""
 import math
 import time
 from types import SimpleNamespace
@@ -12,8 +16,8 @@ import pytest
 from rcl_interfaces.srv import DescribeParameters
 from std_srvs.srv import SetBool, Trigger
 
-from test_rig_support import (Probe, RigProcess, assert_contiguous, block_samples,
-                              rig_diagnostics, speeds_from, stamp_ns)
+from test_rig_support import (Probe, RigProcess, assert_contiguous, assert_real_time,
+                              block_samples, rig_diagnostics, speeds_from, stamp_ns)
 from dualrotor_ros import topics as T
 from dualrotor_ros.model import Simulator, load_parameters
 
@@ -39,6 +43,24 @@ def live():
     finally:
         probe.close()
         rig.stop()
+
+
+def settled_peak_to_peak(probe, probe_index=0, blocks=50, rel=0.05, windows=15):
+    """Peak-to-peak of windows of `blocks` blocks (1 s of sim time), recorded one after the
+    other until two in a row agree to `rel`: the last one, once a transient has died out."""
+    previous = None
+    for _ in range(windows):
+        pp = peak_to_peak(probe.record_blocks(blocks, timeout=30.0), probe_index)
+        if previous is not None and abs(pp / previous - 1) < rel:
+            return pp
+        previous = pp
+    raise AssertionError(f'the response did not settle in {windows} windows (last {pp})')
+
+
+def slope(t, w, low, high):
+    inside = (w > low) & (w < high)
+    assert inside.sum() > 20, (low, high)
+    return np.polyfit(t[inside], w[inside], 1)[0]
 
 
 def settle_at(probe, omega):
@@ -74,15 +96,65 @@ def test_drive_follows_a_setpoint_at_the_configured_acceleration(live):
     assert w[-1, 0] == target and np.all(w[:, 1] == w[0, 1])
 
 
+def test_a_ramp_request_runs_at_its_rate_on_the_sim_clock(live):
+    # 5 rad/s^2 asked, below the drive's 80: the slope is the asked rate in sim seconds
+    # (joint_states stamps), also across a parameter change mid-ramp (which resets the drive's
+    # rates inside the model); the next plain setpoint is followed at drive.max_acceleration.
+    probe = live.probe
+    settle_at(probe, W0)
+    target, rate = W0 + 30.0, 5.0
+    probe.clear()
+    probe.send_ramp('inner', target, rate)
+    probe.wait_for(lambda: (last_speed(probe, 0) or 0) > W0 + 5, 10.0, 'the ramp under way')
+    assert probe.set_parameters(drive__max_acceleration=ACCEL)[0].successful
+    assert last_speed(probe, 0) < target - 5, 'the parameter change came after the ramp'
+    probe.wait_for(lambda: last_speed(probe, 0) == target, 20.0, f'the inner rotor at {target}')
+    t, w = speeds_from(probe.received)
+    assert slope(t, w[:, 0], W0 + 1.0, target - 1.0) == pytest.approx(rate, rel=0.01)
+    probe.clear()
+    probe.send_setpoint('inner', W0)
+    probe.wait_for(lambda: last_speed(probe, 0) == W0, 10.0, f'the inner rotor at {W0}')
+    t, w = speeds_from(probe.received)
+    assert slope(t, w[:, 0], W0 + 2.0, target - 2.0) == pytest.approx(-ACCEL, rel=0.01)
+    assert np.all(w[:, 1] == w[0, 1])   # the outer rotor was left alone
+    assert 'inner ramp:' in live.rig.output()
+
+
+def test_bad_ramp_requests_are_refused_with_the_limit(live):
+    probe, target = live.probe, W0 + 20.0
+    settle_at(probe, target)
+    log_before = len(live.rig.output().splitlines())
+    bad = [((math.nan, 10.0), 'drive.max_speed'), ((2500.0, 10.0), 'drive.max_speed'),
+           ((-1.0, 10.0), 'drive.max_speed'), ((W0, math.nan), 'drive.max_acceleration'),
+           ((W0, 0.0), 'drive.max_acceleration'), ((W0, -5.0), 'drive.max_acceleration'),
+           ((W0, ACCEL + 1.0), 'drive.max_acceleration'), ((W0,), 'needs data'),
+           ((W0, 10.0, 1.0), 'needs data')]
+    for values, _ in bad:
+        probe.send_ramp('inner', *values)
+    got = probe.record_blocks(40)
+    _, w = speeds_from(got)
+    assert np.all(w[:, 0] == target)
+    probe.wait_for(lambda: sum('[WARN]' in line for line in
+                               live.rig.output().splitlines()[log_before:]) >= len(bad),
+                   10.0, 'a warning per bad ramp request')
+    warnings = [line for line in live.rig.output().splitlines()[log_before:]
+                if '[WARN]' in line]
+    assert len(warnings) == len(bad), warnings
+    for line, (_, limit) in zip(warnings, bad):
+        assert limit in line and f'keeping {target:.6g} rad/s' in line, line
+    assert live.rig.proc.poll() is None
+
+
 def test_bad_setpoints_are_refused_and_the_setpoint_kept(live):
     probe, target = live.probe, W0 + 20.0
     settle_at(probe, target)
+    log_before = len(live.rig.output().splitlines())   # this test's lines only
     for bad in (math.nan, math.inf, -1.0, 2500.0):
         probe.send_setpoint('inner', bad)
     got = probe.record_blocks(40)
     _, w = speeds_from(got)
     assert np.all(w[:, 0] == target)
-    warnings = [line for line in live.rig.output().splitlines()
+    warnings = [line for line in live.rig.output().splitlines()[log_before:]
                 if '[WARN]' in line and 'drive.max_speed' in line and '2000' in line]
     assert len(warnings) == 4, live.rig.output()
     assert all(f'keeping {target:.6g} rad/s' in line for line in warnings)
@@ -116,16 +188,15 @@ def test_bad_parameter_sets_are_refused_with_a_reason(live, name, value, why):
 def test_clearance_change_on_the_running_rig_changes_the_response(live):
     probe = live.probe
     settle_at(probe, W0)
-    before = peak_to_peak(probe.record(1.0), 0)
+    # The speed ramp's transient dies out first (1 s windows until two agree to 5 %).
+    before = settled_peak_to_peak(probe)
     result = probe.set_parameters(bearing_3__clearance=50e-6)[0]
     assert result.successful, result.reason
     try:
-        probe.record(0.5)
-        after = peak_to_peak(probe.record(1.0), 0)
-        # The model from a steady orbit gives 1.56-1.68x (264-285 um against 165-169 um); the
-        # live rig changes it just after a speed ramp, and gave 1.27-1.64x (227-283 um after
-        # 165-178 um). Unchanged windows differ by a few %: 1.2x tells a change from none.
-        assert after > 1.2 * before, (before, after)
+        after = settled_peak_to_peak(probe)
+        # The model from a steady orbit gives 1.56-1.68x (264-285 um against 165-169 um);
+        # unchanged windows differ by a few %: 1.3x tells a change from none.
+        assert after > 1.3 * before, (before, after)
         assert probe.rig_info()['parameters']['bearing_3.clearance'] == 50e-6
     finally:
         assert probe.set_parameters(bearing_3__clearance=1e-6)[0].successful
@@ -164,6 +235,9 @@ def test_pause_and_resume_keep_the_stream_contiguous(live):
     assert_contiguous(blocks, PERIOD_NS)
     waits = np.diff([t for t, _ in blocks])
     assert waits.max() > 1.0, 'no pause in the stream'
+    # Real time again, over a window that starts 1 s of sim time after the resume.
+    probe.record_blocks(50)
+    assert_real_time(probe.record_blocks(200, timeout=60.0))
 
 
 def test_reset_returns_to_the_configured_initial_state(live):
@@ -182,6 +256,9 @@ def test_reset_returns_to_the_configured_initial_state(live):
                                rtol=1e-12, atol=1e-18)
     _, w = speeds_from(probe.received)
     assert w[-1, 0] == W0
+    # Real time again, over a window that starts 1 s of sim time after the reset.
+    probe.record_blocks(50)
+    assert_real_time(probe.record_blocks(200, timeout=60.0))
 
 
 def test_clean_shutdown(live):
