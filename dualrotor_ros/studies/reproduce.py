@@ -1134,8 +1134,7 @@ def write_report(out, quick, settings, results, timings, total_s):
                 cells.append('not run on this model')
                 continue
             if isinstance(parts, Carried):
-                cells.append(f'{parts.cell} (carried from the previous REPORT.md: this claim '
-                             'uses no motion class)')
+                cells.append(parts.cell + CARRIED_CELL)
                 continue
             cells.append(f'**{verdict(parts)}**: {_parts_text(parts)}')
         add(f'| {figs} | {text} | ' + ' | '.join(cells) + ' |')
@@ -1264,7 +1263,7 @@ def write_report(out, quick, settings, results, timings, total_s):
         if src:
             for line in src['s1_rows']:
                 if line.startswith(f'| {model} 100/120'):
-                    add(line.rstrip(' |') + ' (carried) |')
+                    add(line.rstrip(' |') + CARRIED_ROW)
     jref = jump_reference()
     for model in S3_MODELS:
         for e in ('inner', 'outer'):
@@ -1332,6 +1331,11 @@ def disagreements(results):
     return out or ['none found by the rules above']
 
 
+CARRIED_CELL = ' (carried from the previous REPORT.md: this claim uses no motion class)'
+CARRIED_ROW = ' (carried) |'
+PREVIOUS_ACCOUNT = 'The previous report\'s account of how the tables were made:'
+
+
 @dataclass
 class Carried:
     """A claim cell taken from the previous REPORT.md (claims that use no motion class, when
@@ -1342,7 +1346,8 @@ class Carried:
 
 def previous_report(path):
     """What --from-data carries from an existing REPORT.md: {(figures, model): cell},
-    the disagreement lines per figures label, the S1 known-answer rows, the provenance."""
+    the disagreement lines per figures label, the S1 known-answer rows, the provenance
+    (a report that was itself re-derived gives what it carried: re-running is idempotent)."""
     path = Path(path)
     if not path.exists():
         raise RuntimeError(f'{path} is missing: --from-data re-derives the verdicts of an '
@@ -1353,14 +1358,15 @@ def previous_report(path):
         cols = line.split(' | ')
         if line.startswith('| Fig') and len(cols) == 2 + len(MODELS):
             for m, c in zip(MODELS, cols[2:]):
-                cells[(cols[0][2:], m)] = c.rstrip(' |')
+                cells[(cols[0][2:], m)] = c.rstrip(' |').replace(CARRIED_CELL, '')
         elif line.startswith('* **'):
             dis.setdefault(line.split(':')[0], []).append(line[2:])
         elif '100/120 r/min:' in line and line.startswith('| '):
-            s1_rows.append(line)
-    prov = text.split('## Provenance', 1)[1] if '## Provenance' in text else ''
+            s1_rows.append(line.replace(CARRIED_ROW, ' |').replace('  |', ' |'))
+    prov = text.split('## Provenance', 1)[1].split('\n', 1)[1] if '## Provenance' in text else ''
+    prov = prov.split(PREVIOUS_ACCOUNT, 1)[-1]
     return {'cells': cells, 'disagreements': dis, 's1_rows': s1_rows,
-            'provenance': prov.split('\n', 1)[1].strip() if prov else ''}
+            'provenance': prov.strip()}
 
 
 def _git(args, cwd):
@@ -1597,7 +1603,7 @@ def reproduce(out, quick=False, jobs=None, progress=True, reuse_only=False, from
             + (f'No intermittency series in data/ for {", ".join(missing)}: those parts are '
                f'undecided (`dualrotor reproduce --from-data --record-intermittency` runs '
                f'them). ' if missing else '')
-            + '\n\nThe previous report\'s account of how the tables were made:\n\n'
+            + f'\n\n{PREVIOUS_ACCOUNT}\n\n'
             + (previous['provenance'] or '(none given)') + '\n')
     timings['figures and verdicts'] = time.perf_counter() - t2
     total = time.perf_counter() - t0
