@@ -77,7 +77,7 @@ def run(duration_s, stall_s):
         reader = Client(url)
         clients.append(reader)
         reader.wait_channels(['/displacement', '/diagnostics', '/joint_states'],
-                             timeout=600)   # numba may recompile a changed kernel
+                             timeout=600)
         time.sleep(2.0)   # every rig topic discovered and advertised
         with reader.lock:
             topics = sorted({c['topic'] for c in reader.channels.values()})

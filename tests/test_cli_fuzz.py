@@ -633,7 +633,7 @@ WARM_UP = ('import numpy as np; from dualrotor_ros.model import Simulator, load_
 
 def run_selected(request, tmp_path_factory, cases):
     """Run the cases of the calling module that this session selected; case id -> result."""
-    # Compile (or load) the numba kernels first, so that no refusal waits for the compiler.
+    # One model start first: the byte code of the package is compiled before the timed cases.
     subprocess.run([sys.executable, '-c', WARM_UP], cwd=REPO, check=True, capture_output=True)
     root = str(tmp_path_factory.mktemp('fuzz'))
     files = make_files(root)

@@ -20,7 +20,7 @@ WIDTH = 'bearing_1.inner_race_defect_width'
 
 
 def fault(*args, timeout=200):
-    # --timeout 150: the first defect switches the rig to its fault kernel, compiled by numba
+    # --timeout 150: a generous margin for a starved host (the rig answers at its next block)
     # (15-90 s, more on a loaded machine) when the cache is cold; the rig answers after that.
     p = subprocess.run([script('fault'), '--timeout', '150', *args],
                        env=ros_env(DOMAIN), capture_output=True, text=True, timeout=timeout,

@@ -50,8 +50,7 @@ def test_fault_set_on_the_live_rig_is_recorded_and_found_by_analyze(tmp_path):
                    and clock.latest_s is not None, STARTUP_TIMEOUT_S,
                    'the recorder to subscribe to the rig', recorder, rig)
         clock.wait(lambda: clock.latest_s >= 1.0, 30.0, '1 s of sim time', rig)
-        # The first defect switches the model to its fault kernel: loaded from numba's cache,
-        # or compiled (15-90 s) after a kernel change, during which the rig does not answer.
+        # --timeout 150: a generous margin for a starved host (the rig answers at its next block)
         p = subprocess.run([script('fault'), '--timeout', '150', 'set',
                             'bearing_1.inner_race_defect_depth', '5e-6',
                             'bearing_1.inner_race_defect_width', '0.1'],

@@ -24,7 +24,7 @@ from dualrotor_ros import topics as T
 
 DOMAIN = 90
 RECORD_S = 10.0
-STARTUP_TIMEOUT_S = 120.0   # the rig's first block may wait for a numba recompilation
+STARTUP_TIMEOUT_S = 120.0   # a wide margin over the measured start (s, docs/performance.md)
 TOPIC = {t: '/' + t for t in T.TYPES if not t.startswith('/')}   # as recorded (no namespace)
 
 

@@ -102,17 +102,6 @@ def test_rcl_error_text_is_one_line():
                     "(Error opening YAML file)")
 
 
-def test_a_slow_start_says_why_and_a_fast_one_says_nothing():
-    said = []
-    with lifecycle.say_if_slow(0.2, lambda: said.append('compiling')):
-        time.sleep(0.6)
-    assert said == ['compiling']
-    with lifecycle.say_if_slow(0.2, lambda: said.append('again')):
-        pass
-    time.sleep(0.4)    # past the deadline: a cancelled timer stays silent
-    assert said == ['compiling']
-
-
 def test_wait_for_subscribers_holds_the_rig_at_t0():
     rig = RigProcess(WAIT_DOMAIN, 'wait_for_subscribers:=true')
     probe = None

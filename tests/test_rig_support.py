@@ -23,7 +23,7 @@ from std_msgs.msg import Float64, Float64MultiArray, String
 from bagtools import REPO, ros_env, script
 from dualrotor_ros import topics as T
 
-STARTUP_TIMEOUT_S = 120.0   # a changed model kernel is recompiled by numba on first use
+STARTUP_TIMEOUT_S = 120.0   # a wide margin over the measured start (s, docs/performance.md)
 
 
 class RigProcess:

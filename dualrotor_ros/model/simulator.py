@@ -309,10 +309,6 @@ class Simulator:
             block = self.instruments.apply(block)
         return block
 
-    def warm_up(self):
-        """Nothing to prepare: the kernel is compiled at install (kernels.py). Kept so that
-        callers written for a JIT-compiled kernel keep working."""
-
     def _near_rub(self, n):
         """Whether the block's orbit came within reach of an active rub contact.
 

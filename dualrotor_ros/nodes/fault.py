@@ -39,9 +39,8 @@ from dualrotor_ros.nodes.lifecycle import (ArgumentError, init_rclpy, install_to
                                            raise_if_stopped)
 
 
-# The first defect or rub switches the rig to its fault kernel: loaded from numba's cache, or
-# compiled (minutes on a cold cache, longer on a loaded machine) while the rig neither steps
-# nor answers.
+# How long an accepted request may wait for the rig's answer: a running rig answers at its next
+# block; the margin is for a host that starves it.
 ANSWER_TIMEOUT_S = 180.0
 
 

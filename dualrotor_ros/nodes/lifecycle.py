@@ -10,9 +10,7 @@
    (rcl's own error log line is swallowed). Exit code 2.
 2. rclpy starts without its signal handlers. SIGINT/SIGTERM only set a stop event, so nothing
    is interrupted in the middle of a callback, of building the node (a recorder's half-open
-   bag) or of the shutdown; a node built after a signal goes straight to step 5. Only inside
-   `interruptible()` (the rig's kernel load, which may compile for minutes) does a signal end
-   the start at once (KeyboardInterrupt, exit 130).
+   bag) or of the shutdown; a node built after a signal goes straight to step 5.
 3. `node_factory()` builds the node. An exception of a type in `errors` (or a parameter of the
    wrong type/value, which rclpy raises while declaring) is one line `NAME: error: ...`, exit 1.
 4. An executor (single-threaded) serves the node's callbacks on a side thread, in a blocking
@@ -25,22 +23,15 @@
    line, exit 1), then the executor and the node are destroyed, rclpy shut down. So no timer
    or intake drain runs while close() destroys what it uses.
 
-`interruptible()` is a context manager for a long, side-effect-free part of a node's start.
-
 The one-shot tools (ramp, fault) call `install_tool_signals()` instead of letting rclpy.init
 install its handlers: SIGINT/SIGTERM only set `TOOL_STOP`, and the tools' spin loops call
 `raise_if_stopped()`, so the KeyboardInterrupt comes out of the tool's own code, never from
 inside rclpy or a `finally` that is cleaning up.
 
-`say_if_slow(after_s, say)` is a context manager that calls `say()` once if its block is still
-running after `after_s` seconds: the rig's first start compiles the model's kernels and would
-otherwise sit silent for minutes.
-
 `name_native_thread()` gives the calling thread its Python name at the OS level too, so
 `top -H`, py-spy and the rig's benchmark can tell the executor, stepping and publishing threads
 apart (Python 3.11 names only its own thread objects).
 """
-import contextlib
 import ctypes
 import os
 import signal
@@ -58,7 +49,6 @@ EXIT_INTERRUPTED = 130
 
 _PR_SET_NAME = 15   # linux/prctl.h
 _LIBC = None
-_INTERRUPTIBLE = threading.Event()   # set inside interruptible()
 TOOL_STOP = threading.Event()        # a one-shot tool was asked to stop
 
 
@@ -86,30 +76,6 @@ def name_native_thread():
         _LIBC.prctl(_PR_SET_NAME, threading.current_thread().name.encode()[:15], 0, 0, 0)
     except (OSError, AttributeError):
         pass
-
-
-@contextlib.contextmanager
-def interruptible():
-    """Inside this block (main thread, while the node is being built) SIGINT/SIGTERM raise
-    KeyboardInterrupt: for a wait that holds nothing a shutdown would have to finish."""
-    _INTERRUPTIBLE.set()
-    try:
-        yield
-    finally:
-        _INTERRUPTIBLE.clear()
-
-
-@contextlib.contextmanager
-def say_if_slow(after_s, say):
-    """Run the block; if it is still running after `after_s` seconds, call `say()` (once, from a
-    timer thread). A fast block says nothing."""
-    timer = threading.Timer(after_s, say)
-    timer.daemon = True
-    timer.start()
-    try:
-        yield
-    finally:
-        timer.cancel()
 
 
 class ArgumentError(ValueError):
@@ -208,9 +174,6 @@ class Lifecycle:
 
     def on_signal(self, signum, frame):
         self.request_stop()
-        if self.node is None and _INTERRUPTIBLE.is_set():
-            _INTERRUPTIBLE.clear()
-            raise KeyboardInterrupt   # a long start-up wait: end it (caught by run_node)
 
     def request_stop(self):
         self.stop.set()
@@ -279,8 +242,7 @@ def run_node(name, node_factory, args=None, *, errors=(), on_start=None):
         _error(name, exc)
         code = EXIT_ERROR
     finally:
-        life.node = node if node is not None else object()   # no KeyboardInterrupt from here
-        _INTERRUPTIBLE.clear()
+        life.node = node if node is not None else object()
         life.request_stop()
         if node is not None:
             for timer in list(node.timers):

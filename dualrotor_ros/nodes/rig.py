@@ -91,8 +91,7 @@ from dualrotor_ros.model import (PARAMETER_SPECS, ParameterError,
                                  SimulationDiverged, Simulator, load_parameters)
 from dualrotor_ros.model.parameters import StepSizeWarning
 from dualrotor_ros.model.statics import StaticSolveError
-from dualrotor_ros.nodes.lifecycle import (interruptible, name_native_thread, run_node,
-                                           say_if_slow)
+from dualrotor_ros.nodes.lifecycle import name_native_thread, run_node
 from dualrotor_ros.pacing import Pacer
 from dualrotor_ros.units import RPM_PER_RAD_S
 
@@ -186,16 +185,6 @@ class Rig(Node):
         self.sender = None
         self.window_model_s = 0.0
         self.outbox = queue.Queue(maxsize=OUTBOX_BLOCKS)   # (Block copy, publish /clock)
-        # Both kernels load (or compile: about 3 min for both on a 2-core VM) here, where Ctrl-C
-        # still ends the start, not on the stepping thread under the lock: a fault switched on
-        # later must not stall the stream for a compile. The first block is published first.
-        # A cache hit takes about 1 s, so 3 s of silence means a compile: say so, or a first
-        # start looks hung.
-        with interruptible(), say_if_slow(3.0, lambda: self.get_logger().info(
-                'compiling the model kernels: the first start after an install or a change to '
-                'them, a few minutes (longer on a loaded machine); later starts load them from '
-                "numba's cache")):
-            self.sim.warm_up()
         self.first_block = self.advance()
 
         events = QoSProfile(depth=100)   # several per block: keep a burst for a slow reader
