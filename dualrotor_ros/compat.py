@@ -1,9 +1,15 @@
-"""The private APIs the project relies on, wrapped in one place with a version check.
+"""The private and internal APIs the project relies on, wrapped in one place with a version check.
 
 - `mcap_ros2._dynamic` (CDR encoders/decoders built from schema text): the bag layer.
-- rclpy's `subscription.handle.take_message` (take serialised messages outside an executor):
-  the recorder's drain.
-- rclpy's `MultiThreadedExecutor._futures` (callbacks still running at shutdown): the rig.
+- rclpy's `subscription.handle.take_message` (take messages outside an executor): the
+  recorder's drain and the nodes' intakes.
+- rclpy's `RCLError` (what `rclpy.init` raises on bad ROS arguments), public only through
+  `rclpy.impl.implementation_singleton`: the life cycle.
+- foxglove-sdk's "outbox for client ADDR full" log record (0.30 has no public drop count): the
+  Foxglove server's slow-client diagnostics.
+
+No other module may import an underscore-private module or name of rclpy, mcap, mcap_ros2 or
+foxglove (tests/test_compat_private_api.py greps for it).
 
 Each wrapper checks, once, that the installed distribution is a tested version and that the
 private attribute is there. If not, it raises CompatError naming the package, the installed and
@@ -15,18 +21,21 @@ rclpy is imported only inside the rclpy wrappers: the bag layer stays importable
 """
 import functools
 import importlib.metadata
+import logging
 import os
-import time
+import re
 
 # Distribution name(s) -> version prefixes tested with the code here.
 TESTED = {
     'mcap-ros2-support': ('0.5.', '0.6.'),
     'rclpy': ('7.1.',),   # Jazzy
+    'foxglove-sdk': ('0.30.',),
 }
 # rclpy comes as the `ros-rclpy` wheel from PyPI, as `rclpy` from a ROS install.
 DISTRIBUTIONS = {
     'mcap-ros2-support': ('mcap-ros2-support',),
     'rclpy': ('ros-rclpy', 'rclpy'),
+    'foxglove-sdk': ('foxglove-sdk',),
 }
 UNCHECKED_ENV = 'DUALROTOR_COMPAT_UNCHECKED'
 
@@ -110,9 +119,10 @@ def take_serialized(subscription):
     return None
 
 
-def drain_serialized(subscription, limit=None):
-    """Yield (CDR bytes, info) for every message queued on a raw subscription (at most `limit`),
-    holding the subscription's handle while taking, as rclpy's executor does."""
+def drain_serialized(subscription, limit=None, raw=True):
+    """Yield (message, info) for every message queued on a subscription (at most `limit`),
+    holding the subscription's handle while taking, as rclpy's executor does. raw=True: the
+    message is its CDR bytes; raw=False: a message object of the subscription's type."""
     _check_rclpy()
     handle = subscription.handle
     take = getattr(handle, 'take_message', None)
@@ -121,31 +131,58 @@ def drain_serialized(subscription, limit=None):
     taken_count = 0
     with handle:
         while limit is None or taken_count < limit:
-            taken = take(subscription.msg_type, True)
+            taken = take(subscription.msg_type, raw)
             if taken is None:
                 return
             taken_count += 1
             yield taken
 
 
-def running_callbacks(executor):
-    """The executor's callbacks still running or queued (a list of futures/tasks)."""
+@functools.lru_cache(maxsize=None)
+def rcl_error():
+    """rclpy's RCLError class (raised by rclpy.init on arguments rcl refuses)."""
     _check_rclpy()
-    from rclpy.executors import MultiThreadedExecutor
-    if not isinstance(executor, MultiThreadedExecutor):
-        return []   # a single-threaded executor runs callbacks inside spin_once itself
-    futures = getattr(executor, '_futures', None)
-    if futures is None:
-        raise _missing('rclpy', 'MultiThreadedExecutor._futures')
-    return [f for f in list(futures) if not f.done()]
+    from rclpy.impl.implementation_singleton import rclpy_implementation
+    error = getattr(rclpy_implementation, 'RCLError', None)
+    if not (isinstance(error, type) and issubclass(error, Exception)):
+        raise _missing('rclpy', 'rclpy.impl.implementation_singleton.rclpy_implementation.RCLError')
+    return error
 
 
-def wait_for_callbacks(executor, timeout_s=2.0, poll_s=0.01):
-    """Wait until the executor has no callback running (rclpy 7.1's Executor.shutdown does not
-    wait for them). Returns True if none is left, False on timeout."""
-    deadline = time.monotonic() + timeout_s
-    while running_callbacks(executor):
-        if time.monotonic() >= deadline:
-            return False
-        time.sleep(poll_s)
-    return True
+# -- foxglove-sdk ---------------------------------------------------------------------------------
+# The SDK logs (through Python logging, at most once per 30 s process-wide) when it drops a
+# client's oldest message; this logger name and text are its internals.
+FOXGLOVE_DROP_LOGGER = 'foxglove.websocket.connected_client.send_lossy'
+_OUTBOX_FULL = re.compile(r'outbox for client (\S+) full')
+
+
+class FoxgloveDropCounter(logging.Handler):
+    """Counts foxglove-sdk's outbox-full reports per client address (`reports`)."""
+
+    def __init__(self):
+        super().__init__(level=logging.INFO)
+        self.reports = {}
+
+    def emit(self, record):
+        match = _OUTBOX_FULL.search(record.getMessage())
+        if match:
+            self.reports[match.group(1)] = self.reports.get(match.group(1), 0) + 1
+
+
+def watch_foxglove_drops():
+    """A FoxgloveDropCounter attached to the SDK's drop logger; undo with unwatch_foxglove_drops.
+    Call before foxglove.start_server; it sets the SDK's log level to INFO."""
+    check_version('foxglove-sdk')
+    import foxglove
+    if not callable(getattr(foxglove, 'set_log_level', None)):
+        raise _missing('foxglove-sdk', 'foxglove.set_log_level')
+    counter = FoxgloveDropCounter()
+    sdk_log = logging.getLogger(FOXGLOVE_DROP_LOGGER)
+    sdk_log.setLevel(logging.INFO)
+    sdk_log.addHandler(counter)
+    foxglove.set_log_level(logging.INFO)
+    return counter
+
+
+def unwatch_foxglove_drops(counter):
+    logging.getLogger(FOXGLOVE_DROP_LOGGER).removeHandler(counter)

@@ -101,9 +101,9 @@ CASES = {
 @functools.lru_cache(maxsize=None)
 def decoder(type_name):
     """One decoder per type: decoded objects only compare equal within one generated class."""
-    from mcap_ros2._dynamic import generate_dynamic
+    from dualrotor_ros import compat
     from dualrotor_ros.bag import msgdefs
-    return generate_dynamic(type_name, msgdefs.schema_text(type_name))[type_name]
+    return compat.cdr_decoders(type_name, msgdefs.schema_text(type_name))[type_name]
 
 
 def decode(type_name, data):

@@ -1,7 +1,6 @@
 """dualrotor_ros.compat: the private APIs in one place, with a version check that fails there."""
 import subprocess
 import sys
-import threading
 import time
 
 import pytest
@@ -100,30 +99,52 @@ def test_take_serialized_outside_an_executor(ros_context):
         node.destroy_node()
 
 
-def test_wait_for_running_callbacks(ros_context):
-    from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
+def test_take_typed_messages_outside_an_executor(ros_context):
     from rclpy.node import Node
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
 
-    node = Node('compat_wait', context=ros_context)
-    release, started = threading.Event(), threading.Event()
-
-    def busy():
-        started.set()
-        release.wait(5.0)
-
-    timer = node.create_timer(0.01, busy)
-    executor = MultiThreadedExecutor(num_threads=2, context=ros_context)
-    executor.add_node(node)
+    node = Node('compat_take_typed', context=ros_context)
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    publisher = node.create_publisher(String, 'compat_take_typed', qos)
+    subscription = node.create_subscription(String, 'compat_take_typed', lambda _: None, qos)
     try:
-        while not started.is_set():
-            executor.spin_once(timeout_sec=0.1)
-        timer.cancel()
-        assert compat.running_callbacks(executor)
-        assert compat.wait_for_callbacks(executor, timeout_s=0.2) is False
-        release.set()
-        assert compat.wait_for_callbacks(executor, timeout_s=5.0) is True
-        assert compat.running_callbacks(SingleThreadedExecutor(context=ros_context)) == []
+        deadline = time.monotonic() + 10.0
+        while publisher.get_subscription_count() == 0 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert publisher.get_subscription_count() == 1
+        for k in range(3):
+            publisher.publish(String(data=f't{k}'))
+        taken = []
+        deadline = time.monotonic() + 10.0
+        while len(taken) < 3 and time.monotonic() < deadline:
+            taken += list(compat.drain_serialized(subscription, raw=False))
+            time.sleep(0.02)
+        assert [msg.data for msg, _ in taken] == ['t0', 't1', 't2']
+        assert all(isinstance(msg, String) for msg, _ in taken)
     finally:
-        release.set()
-        executor.shutdown()
         node.destroy_node()
+
+
+def test_rcl_error_is_what_rclpy_init_raises_on_bad_arguments():
+    import rclpy
+    context = rclpy.Context()
+    with pytest.raises(compat.rcl_error()):
+        rclpy.init(args=['x', '--ros-args', '-r'], context=context, domain_id=DOMAIN_ID)
+    rclpy.try_shutdown(context=context)
+
+
+def test_foxglove_drop_counter_counts_per_client(fresh_checks):
+    import logging
+    assert compat.check_version('foxglove-sdk').startswith(compat.TESTED['foxglove-sdk'])
+    counter = compat.watch_foxglove_drops()
+    try:
+        log = logging.getLogger(compat.FOXGLOVE_DROP_LOGGER)
+        for addr in ('127.0.0.1:5001', '127.0.0.1:5001', '[::1]:6002'):
+            log.info('outbox for client %s full, dropping oldest message', addr)
+        log.info('client 127.0.0.1:5001 connected')
+        assert counter.reports == {'127.0.0.1:5001': 2, '[::1]:6002': 1}
+    finally:
+        compat.unwatch_foxglove_drops(counter)
+    log.info('outbox for client 127.0.0.1:5001 full')
+    assert counter.reports['127.0.0.1:5001'] == 2   # detached: no longer counts

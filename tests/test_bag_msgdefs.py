@@ -29,10 +29,10 @@ def test_dependency_order_matches_rosbag2_sample():
 
 
 def test_schema_text_parses_with_mcap_ros2():
-    from mcap_ros2._dynamic import generate_dynamic
+    from dualrotor_ros import compat
     for name in ('sensor_msgs/msg/PointCloud2', 'diagnostic_msgs/msg/DiagnosticArray',
                  'sensor_msgs/msg/JointState'):
-        assert name in generate_dynamic(name, msgdefs.schema_text(name))
+        assert name in compat.cdr_decoders(name, msgdefs.schema_text(name))
 
 
 def test_type_hash_from_json_and_rclpy():

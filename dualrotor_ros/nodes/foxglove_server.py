@@ -25,9 +25,7 @@ one per 30 s, process-wide) are counted per client on `diagnostics`, with the fo
 """
 # First, before rclpy and numpy: a quiet Ctrl-C while the imports run (launch_guard.py).
 from dualrotor_ros.nodes import launch_guard  # noqa: F401
-import logging
 import math
-import re
 import sys
 import threading
 
@@ -45,6 +43,7 @@ from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import Float64
 
+from dualrotor_ros import compat
 from dualrotor_ros import topics as T
 from dualrotor_ros.bag import msgdefs
 from dualrotor_ros.nodes.bag_ros import message_class, subscription_qos
@@ -55,21 +54,6 @@ from dualrotor_ros.nodes.node_help import print_help_if_asked
 
 SERVICE_TIMEOUT_S = 3.0
 SETPOINT_TYPES = ('std_msgs/msg/Float64', 'std_msgs/Float64')
-SDK_DROP_LOGGER = 'foxglove.websocket.connected_client.send_lossy'
-OUTBOX_FULL = re.compile(r'outbox for client (\S+) full')
-
-
-class SlowClientLog(logging.Handler):
-    """Counts the SDK's 'outbox for client ADDR full' reports per client address."""
-
-    def __init__(self):
-        super().__init__(level=logging.INFO)
-        self.reports = {}
-
-    def emit(self, record):
-        match = OUTBOX_FULL.search(record.getMessage())
-        if match:
-            self.reports[match.group(1)] = self.reports.get(match.group(1), 0) + 1
 
 
 # -- rcl_interfaces <-> foxglove parameters ---------------------------------------------------
@@ -199,11 +183,10 @@ class FoxgloveServer(Node):
         self.intake.subscribe(ParameterEvent, '/parameter_events', self.on_parameter_event,
                               QoSProfile(depth=100))
 
-        self.slow_log = SlowClientLog()
-        sdk_log = logging.getLogger(SDK_DROP_LOGGER)
-        sdk_log.setLevel(logging.INFO)
-        sdk_log.addHandler(self.slow_log)
-        foxglove.set_log_level(logging.INFO)
+        try:
+            self.slow_log = compat.watch_foxglove_drops()
+        except compat.CompatError as exc:
+            raise ValueError(str(exc)) from None
         try:
             self.server = foxglove.start_server(
                 name='dualrotor_ros', host=address, port=port, context=self.context_fx,
@@ -415,7 +398,7 @@ class FoxgloveServer(Node):
 
     def close(self):
         self.server.stop()
-        logging.getLogger(SDK_DROP_LOGGER).removeHandler(self.slow_log)
+        compat.unwatch_foxglove_drops(self.slow_log)
         self.intake.destroy()
 
 

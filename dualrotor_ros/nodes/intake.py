@@ -1,10 +1,11 @@
 """Subscriptions taken in batches instead of one executor wake-up per message.
 
-An rclpy executor wake-up costs ~0.5 ms of Python (see recorder.py); the rig's keyphasors alone
-come at ~370/s. An Intake holds its subscriptions on a node that no executor waits on, and
-`drain()` (called from a timer or a loop, every few tens of ms) takes everything queued and
-hands it to the callbacks. DDS stamps the receive time, so batching does not move it.
-Uses `take_message` on the subscription handle, the private API the recorder uses too.
+An rclpy executor wake-up per message costs more Python than handling the message (the rig's
+keyphasors alone come at a few hundred per second). An Intake holds its subscriptions on a node
+that no executor waits on, and `drain()` (called from a timer or a loop, every few tens of ms)
+takes everything queued and hands it to the callbacks. DDS stamps the receive time, so
+batching does not move it.
+Takes through compat.drain_serialized (rclpy's private take, as the recorder does).
 
 `destroy()` may come from another thread than `drain()` (the life cycle's shutdown while the
 executor runs the drain timer): both take one lock, so a drain never touches a subscription
@@ -14,12 +15,14 @@ import threading
 
 from rclpy.node import Node
 
+from dualrotor_ros import compat
+
 
 class Intake:
 
     def __init__(self, owner, name):
         self.node = Node(name, namespace=owner.get_namespace(), context=owner.context)
-        self.subscriptions = []    # [subscription, msg_type, raw, callback]
+        self.subscriptions = []    # [subscription, raw, callback]
         # Re-entrant: a callback may subscribe (a topic discovered while draining).
         self.lock = threading.RLock()
         self.closed = False
@@ -31,7 +34,7 @@ class Intake:
             if self.closed:
                 return None
             sub = self.node.create_subscription(msg_type, topic, lambda *_: None, qos, raw=raw)
-            self.subscriptions.append((sub, msg_type, raw, callback))
+            self.subscriptions.append((sub, raw, callback))
         return sub
 
     def drain(self):
@@ -40,15 +43,10 @@ class Intake:
         with self.lock:
             if self.closed:
                 return 0
-            for sub, msg_type, raw, callback in list(self.subscriptions):
-                with sub.handle:
-                    take = sub.handle.take_message
-                    while True:
-                        taken = take(msg_type, raw)
-                        if taken is None:
-                            break
-                        callback(*taken)
-                        count += 1
+            for sub, raw, callback in list(self.subscriptions):
+                for taken in compat.drain_serialized(sub, raw=raw):
+                    callback(*taken)
+                    count += 1
         return count
 
     def destroy(self):

@@ -1,4 +1,5 @@
-"""One life cycle for the project's long-running nodes (rig, recorder, replay).
+"""One life cycle for the project's long-running nodes (rig, recorder, replay, vibration, monitor,
+foxglove_server).
 
     sys.exit(run_node('rig', Rig, args, errors=(ParameterError,)))
 
@@ -133,8 +134,10 @@ def init_rclpy(args):
     """rclpy.init without signal handlers; rcl's own error line on stderr is kept back and
     only shown again if the init succeeds (it then belongs to something else)."""
     import rclpy
-    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
     from rclpy.signals import SignalHandlerOptions
+
+    from dualrotor_ros import compat
+    rcl_error = compat.rcl_error()
     sys.stderr.flush()
     saved = os.dup(2)
     with tempfile.TemporaryFile() as captured:
@@ -142,7 +145,7 @@ def init_rclpy(args):
         try:
             rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
             failed = None
-        except _rclpy.RCLError as exc:
+        except rcl_error as exc:
             failed = exc
         finally:
             os.dup2(saved, 2)
