@@ -1,0 +1,194 @@
+"""The runs behind the figures: S1 and run-up tasks, the sweep specs of S2/S3 and the map,
+Poincaré sections and intermittency series. Tasks are module-level functions (the pool spawns).
+"""
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
+from multiprocessing import get_context
+
+import numpy as np
+
+from dualrotor_ros.model.bearing import bearing_frequencies
+from dualrotor_ros.model import Simulator, load_parameters
+
+from ..sweep import _point_params, refined_grid, spec_from_named
+from .data import intermittency_path, model_overrides, read_intermittency, write_intermittency
+from .settings import INTERMITTENCY_MODELS, RPM, S2_BEARINGS, SCENARIO, UM
+
+
+def pool_map(fn, items, jobs):
+    if jobs <= 1 or len(items) <= 1:
+        return [fn(i) for i in items]
+    with ProcessPoolExecutor(max_workers=min(jobs, len(items)),
+                             mp_context=get_context('spawn')) as pool:
+        return list(pool.map(fn, items))
+
+
+def vc_orders(params, speed_ratio=1.2):
+    """VC orders (multiples of the inner-rotor speed) with the outer rotor at ``speed_ratio``
+    times it (the paper's 1.2): bearings 1/2, 3, 4."""
+    vc = {b: bearing_frequencies(params, b, 2 * np.pi, 2 * np.pi * speed_ratio).vc_hz
+          for b in (1, 3, 4)}
+    return {'VC 1/2': vc[1], 'VC 3': vc[3], 'VC 4': vc[4]}
+
+
+# -- Figs 4-5: S1 low-speed varying compliance ----------------------------------------------
+def s1_run(task):
+    """S1 from rest to t_end: (t, q (n, 14) from t_discard, keyphasors), sampled at fs."""
+    model, t_end = task
+    dt, fs, t_discard = 1e-5, 1000.0, 9.0
+    params = load_parameters('S1', {**model_overrides(model), 'simulation.dt': dt,
+                                    'simulation.sample_rate': fs})
+    sim = Simulator(params, max_block_samples=1000)
+    n_total, n_skip = int(round(t_end * fs)), int(round(t_discard * fs))
+    qs, kp = [], ([], [])
+    while sim.sample_index < n_total:
+        block = sim.advance(min(1000, n_total - sim.sample_index))
+        if block.first_sample + block.n > n_skip:
+            qs.append(block.q.copy())
+            for r in range(2):
+                kp[r].extend(block.keyphasor[r])
+    q = np.concatenate(qs)[-(n_total - n_skip):]
+    t = t_discard + np.arange(len(q)) / fs
+    return t, q, tuple(np.asarray(k) for k in kp)
+
+
+def nonrepeat_ratio(t, x, y, kp_inner, turns=5):
+    """RMS change of (x, y) over one T_eq (= turns inner turns) at the rotor-I keyphasor,
+    over twice the RMS radius of the orbit: 0 for a T_eq-periodic response."""
+    kp = np.asarray(kp_inner, float)
+    kp = kp[(kp >= t[0]) & (kp <= t[-1])]
+    zx, zy = np.interp(kp, t, x), np.interp(kp, t, y)
+    dx, dy = zx[turns:] - zx[:-turns], zy[turns:] - zy[:-turns]
+    r = np.sqrt(np.mean((x - x.mean()) ** 2 + (y - y.mean()) ** 2))
+    return float(np.sqrt(np.mean(dx ** 2 + dy ** 2)) / (2 * r)), np.c_[zx, zy]
+
+
+# -- Fig 6: waterfall from a run-up ---------------------------------------------------------
+def runup(task):
+    model, accel = task
+    fs = 5000.0
+    params = load_parameters('S2', {**model_overrides(model), 'simulation.dt': 1e-5,
+                                    'simulation.sample_rate': fs, 'drive.speed_ratio': 1.2,
+                                    'drive.inner_speed': 500 * RPM,
+                                    'drive.outer_speed': 600 * RPM,
+                                    'drive.max_acceleration': accel})
+    sim = Simulator(params, max_block_samples=2500)
+    sim.set_speed_setpoint('inner', 10000 * RPM)
+    duration = (10000 - 500) * RPM / accel + 0.2
+    qs, speed = [], []
+    while sim.time < duration:
+        block = sim.advance(2500)
+        qs.append(block.q[:, [0, 4]].copy())
+        speed.append(block.speed[:, 0].copy())
+    return np.concatenate(qs), np.concatenate(speed), duration
+
+
+# -- Figs 7-16: bifurcation against clearance -----------------------------------------------
+def s2_values(b, settings):
+    """Clearances (m) of bearing b's grid."""
+    start, stop, step, fine, windows = settings['grids_um'][b]
+    return refined_grid(start / UM, stop / UM, step / UM, (fine or step) / UM,
+                        [(lo / UM, hi / UM) for lo, hi in windows])
+
+
+def s2_specs(model, settings):
+    specs = []
+    for b in S2_BEARINGS[model]:
+        named = spec_from_named(f'S2-b{b}', SCENARIO[model], dt=settings['dt'],
+                                transient_teq=settings['transient_teq'],
+                                points=settings['points'],
+                                check_transient=settings['check_transient'],
+                                lyapunov_near=settings['lyapunov_near'],
+                                continuation_teq=settings['continuation_teq'],
+                                continuation_points=settings['continuation_points'],
+                                starts=('static', 'up', 'down'))
+        specs.append(replace(named, values=s2_values(b, settings), name=f'{model}_S2-b{b}'))
+    return specs
+
+
+def s3_specs(model, settings):
+    specs = []
+    for excitation, name in (('inner', 'S3-I'), ('outer', 'S3-O')):
+        named = spec_from_named(name, dt=settings['dt'])
+        step = settings['s3_step_rpm'] * RPM * (1.0 if excitation == 'inner' else 1.2)
+        lo, hi = named.values[0], named.values[-1]
+        n = int(round((hi - lo) / step))
+        values = tuple(lo + i * step for i in range(n + 1))
+        specs.append(replace(named, values=values, support_betas=settings['betas'],
+                             overrides=model_overrides(model), name=f'{model}_{name}'))
+    return specs
+
+
+def map_spec(settings):
+    spec = spec_from_named(settings['map'], dt=settings['dt'],
+                           transient_teq=settings['map_transient_teq'],
+                           points=settings['map_points'], check_transient=False)
+    if settings['map_grid']:
+        (c0, c1, cs), (w0, w1, ws) = settings['map_grid']
+        n_c, n_w = int(round((c1 - c0) / cs)), int(round((w1 - w0) / ws))
+        spec = replace(spec, values=tuple((c0 + i * cs) * 1e-6 for i in range(n_c + 1)),
+                       speeds=tuple((w0 + i * ws) * RPM for i in range(n_w + 1)))
+    return replace(spec, name=f'map_{spec.scenario}_{spec.parameter.split(".")[0]}')
+
+
+def map_title(spec):
+    return (f'Motion class ({spec.scenario}), {spec.parameter.split(".")[0].replace("_", " ")}'
+            ' clearance × inner-rotor speed\neach point from its own static equilibrium')
+
+
+def section_run(task):
+    """From the static equilibrium: drop 2 x transient, then record every rotor-I turn for
+    n_teq equivalent periods. Returns (returns at every keyphasor (n, 4) m, returns at T_eq
+    (m, 4), orbit over the last 5 T_eq (k, 4) m), columns x_I, y_I, x_II, y_II."""
+    scenario, parameter, value, dt, transient, n_teq_rec = task
+    spec_task = {'scenario': scenario, 'parameter': parameter, 'overrides': {}, 'beta': None,
+                 'dt': dt}
+    params, n_teq, kp_step = _point_params(spec_task, value)
+    q = n_teq // kp_step
+    sim = Simulator(params, max_block_samples=n_teq)
+    for _ in range(2 * transient):
+        sim.advance(n_teq)
+    kp, hist = [], []
+    for i in range(n_teq_rec):
+        block = sim.advance(n_teq)
+        kp.append(block.q[kp_step::kp_step][:, [0, 1, 4, 5]].copy())
+        kp.append(sim.z[[0, 1, 4, 5]][None, :].copy())
+        if i >= n_teq_rec - 5:
+            hist.append(block.q[::10][:, [0, 1, 4, 5]].copy())
+    kp = np.concatenate(kp)
+    return kp, kp[q - 1::q], np.concatenate(hist)
+
+
+# -- intermittency (bearings 3/4) ------------------------------------------------------------
+def intermittency_run(task):
+    """(x_I, y_I) returns every T_eq (n, 2) m over n returns after the transient, from the
+    static equilibrium."""
+    scenario, parameter, value, dt, transient, n = task
+    spec_task = {'scenario': scenario, 'parameter': parameter, 'overrides': {}, 'beta': None,
+                 'dt': dt}
+    params, n_teq, _ = _point_params(spec_task, value)
+    sim = Simulator(params, max_block_samples=n_teq)
+    for _ in range(transient):
+        sim.advance(n_teq)
+    out = np.zeros((n, 2))
+    for i in range(n):
+        sim.advance(n_teq)
+        out[i] = sim.z[:2]
+    return out
+
+
+def intermittency_series(settings, data, jobs, run=True):
+    """{(model, bearing): {clearance µm: (n, 2) m}}: run and store the series (run=True), or
+    read what data/ holds."""
+    keys = [(m, b) for m in INTERMITTENCY_MODELS for b in (3, 4)]
+    if run:
+        tasks = [(SCENARIO[m], f'bearing_{b}.clearance', c * 1e-6, settings['dt'],
+                  settings['transient_teq'], settings['intermittency_returns'])
+                 for m, b in keys for c in settings['intermittency_um']]
+        done = iter(pool_map(intermittency_run, tasks, jobs))
+        out = {k: {c: next(done) for c in settings['intermittency_um']} for k in keys}
+        data.mkdir(parents=True, exist_ok=True)
+        for (m, b), series in out.items():
+            write_intermittency(intermittency_path(data, m, b), series)
+        return out
+    return {(m, b): read_intermittency(intermittency_path(data, m, b)) for m, b in keys}
