@@ -21,48 +21,13 @@
 The CPU split: per thread of the rig, by OS thread name (stepping, publishing, executor, Fast
 DDS's dds.*, other), and at real time the kernel's share as the delivered block rate times the
 CPU per block of the model alone called at the same pace (cold caches between blocks make a
-block about 15 % dearer than in a hot loop). Figures are medians over the repeated windows;
+block dearer than in a hot loop). Figures are medians over the repeated windows;
 min and max are shown, and the machine's load (all cores, % of one core) over each window.
 
-Why pairs: on this 2-core virtual machine the model alone swung between 315 and 620 blocks/s
-within a minute with nothing else running in it (other guests on the host), more than the
-effect measured; a kernel figure from another minute made the flat-out ratio a lottery.
+Why pairs: the host's speed swings by up to 2x within a minute, more than the effect measured,
+so a kernel figure from another minute would make the flat-out ratio a lottery.
 
-Measured 2026-12-15 on the 2-core development machine (load average about 1), one session,
-`--repeats 3 --window 8 --pairs 10`; base = the rig before this work (executor-driven stepping
-timer, rclpy message objects), 2ee99e8 = stepping thread + CDR templates, publishing inline,
-HEAD = publishing on its own thread:
-
-| figure                                   | base  | 2ee99e8 (x2)  | HEAD (x3)            |
-|------------------------------------------|-------|---------------|----------------------|
-| real time: rig CPU, % of a core          | 27.5  | 12.0 / 15.4   | 14.9 / 15.4 / 15.7   |
-| real time + recorder: rig CPU, %         | 27.1  | 17.1 / 16.6   | 15.0 / 15.6 / 16.7   |
-| flat out: blocks/s over the kernel (paired) | 0.68 | 0.93 / 0.92 | 0.93 / 0.85 / 1.04   |
-| flat out: real-time factor               | 7.1   | 11.0 / 9.6    | 10.8 / 9.6 / 10.3    |
-| flat out: model_time_share               | -     | 0.926 / 0.924 | 0.971 / 0.964 / 0.965 |
-| setpoint-to-block latency, ms            | 11.9  | 18.4 / 14.1   | 14.9 / 17.7 / 13.0   |
-
-Real time alone (`--modes rt --repeats 6 --window 10`, interleaved): HEAD 15.7 and 14.8 %,
-2ee99e8 17.8 and 17.2 %. Of HEAD's 15 %, the stepping thread is 12-12.5 % (the model 11-12 %:
-a block costs 2.2 ms of CPU in the rig at the real-time pace against 1.6-1.8 ms in a hot loop),
-the publishing thread 2.5 %, Fast DDS 0.4 %, the executor 0.1 %.
-
-Flat out at HEAD the stepping thread is 99.6 % busy and the publishing thread takes 13 % of
-the other core; the rig then uses more CPU in all (114 % against 101 %) for more blocks. The
-paired ratio still scatters by +-0.2 between pairs (host), so single runs miss or pass 0.9
-by luck; model_time_share (0.92 -> 0.97) is the steady figure of the change.
-
-Later the same day, the kernel pairing opposite balls (0.79x the time per block,
-benchmarks/bench_kernel_ab.py), against e45f191 (the rig just before it, from a worktree):
-`--modes rt --repeats 6 --window 10` interleaved gave 13.7 and 14.5 % against 16.0 and 16.7 %
-(stepping thread 10.7 / 11.3 against 12.7 / 13.4 %); full runs gave real time 15.2 against
-15.2 % (the machine's own load in the new run's windows was 32.7 % against 19-26 % elsewhere),
-with the recorder 14.5 against 15.9 %, flat out 0.98 of the kernel alone, 14.0x, model_time_share
-0.96. Two more real-time runs of the new kernel: 14.5 and 14.1 %. Median of the five: 14.5 %.
-Tried and not adopted: publishing on the stepping thread when the next block is not due and
-plain sleeps instead of Event.wait (a sleep of one block costs about 90 us of CPU on this VM,
-an Event.wait 150 us, a wake-up of the publishing thread about 100 us): 14.1 and 13.5 %
-against 14.5 and 14.1 %, inside the noise, for a second publishing path.
+Current figures and how to reproduce them: docs/performance.md.
 """
 
 import argparse
@@ -307,8 +272,8 @@ def summary(name, values, unit, fmt='.1f'):
 
 def measure_kernel_paced(blocks=150):
     """CPU seconds per block of the model alone called at the rig's real-time pace (one block
-    per 1 / BLOCK_RATE s, sleeping between): caches go cold between blocks, and a block costs
-    about 15 % more CPU than in a hot loop here, so this is the kernel's share at real time."""
+    per 1 / BLOCK_RATE s, sleeping between): caches go cold between blocks, so a hot loop would
+    understate the kernel's share at real time."""
     sim = kernel_sim()
     cpu = []
     next_due = time.monotonic()

@@ -9,10 +9,7 @@ the vibration node from another source tree (PYTHONPATH=DIR), e.g. an export of 
     git archive HEAD dualrotor_ros | tar -x -C /tmp/old
     .venv/bin/python benchmarks/bench_vibration.py [--runs 3] [--window 20] [--tree /tmp/old]
 
-2026-12-15, 2 shared cores (load 2-4.4), 10 probes, 1 s window, 2 x 3 windows of 20 s each:
-per-probe fit (commit e658a44) 26.7-33.5 %, median 30.5 % of a core; all probes in one solve per
-turn (analysis.vectors.probe_vectors) 5.9-9.0 %, median 7.5 %. In-process, one rotor's window
-costs 93 ms -> 10 ms of CPU; the rest of the node's share is taking and unpacking the blocks.
+Current figures: docs/performance.md.
 """
 import argparse
 import os

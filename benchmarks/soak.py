@@ -231,7 +231,7 @@ def main():
 
     def run(name, *args, **kwargs):
         results[name] = repeat(stop, *args, **kwargs)
-    # The tools wait for the rig; its first start may compile the kernels.
+    # The tools wait for the rig to come up.
     tools = [threading.Thread(target=run, args=(
                  'ramp', [script('ramp'), '--profile', profile, '--timeout', '600'], a.domain,
                  a.out, 'ramp')),

@@ -121,8 +121,7 @@ def test_diagnostics_at_1_hz(live):
         assert float(values['bearing_3_peak_contact_load_N']) > 0
         assert abs(float(values['inner_speed_rpm']) - 10000) < 1e-3
         assert int(values['late_blocks']) >= 0 and float(values['lag_s']) >= 0
-        # At real time the model takes a few per cent of the wall clock (1.7 ms per 20 ms
-        # block here), not most of it.
+        # At real time the model takes a few per cent of the wall clock, not most of it.
         assert 0 < float(values['model_time_share']) < 0.5, values['model_time_share']
     _, slipped_s, _ = assert_pacing_account(live.got, 1.0)
     if slipped_s == 0:

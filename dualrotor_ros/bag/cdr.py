@@ -7,8 +7,8 @@ trailing float64 sequence, where this writes zeros and no trailing pad. Both dec
 message either way (tests/test_bag_cdr.py checks this per type).
 
 Messages are plain dicts (nested dicts for sub-messages, lists for arrays); `uint8[]` fields such
-as PointCloud2.data take `bytes`: the fast path, one copy (16 kB PointCloud2: ~60 us) instead of
-element by element (~9 ms for the same block as a list of ints).
+as PointCloud2.data take `bytes`: the fast path, one copy instead of element by element (a list
+of ints is two orders of magnitude slower for a rig block).
 """
 import functools
 

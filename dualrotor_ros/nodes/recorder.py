@@ -3,9 +3,9 @@
 Raw subscriptions: the serialised bytes are written as received, with rosbag2's times
 (log_time = receive time, publish_time = DDS source time). The subscriptions live on a hidden
 intake node that no executor waits on; the main thread drains them every 50 ms from a plain
-sleep loop, which also runs discovery and diagnostics. An rclpy executor wake-up costs ~0.5 ms
-of Python: one per message would be 20 % of a core at the rig's default rate, and even a 20 Hz
-drain timer alone was 1.5 %. An executor on a side thread only serves the parameter services.
+sleep loop, which also runs discovery and diagnostics: an executor wake-up per message (or even
+a drain timer) costs more Python than the writing (docs/performance.md). An executor on a side
+thread only serves the parameter services.
 DDS stamps the receive time, so batching the takes does not move log times. Topics are
 discovered periodically and subscribed with QoS adapted to what their publishers offer; the
 offers are recorded. SIGINT/SIGTERM finish the bag (summary, statistics, metadata.yaml) with

@@ -190,7 +190,7 @@ class Vibration(Node):
 
     def publish_vibration(self):
         if not any(p.get_subscription_count() for p in self.pub.values()):
-            return   # ~7 % of a core (benchmarks/bench_vibration.py): only for a reader
+            return   # the analysis is the node's main cost: only for a reader
         result = self.compute()
         if result is None:
             return
