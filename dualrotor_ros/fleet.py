@@ -22,9 +22,10 @@ import sys
 import time
 from pathlib import Path
 
+from dualrotor_ros.units import RAD_S_PER_RPM
+
 FLEET_SCHEMA = 'dualrotor_ros/fleet'
 FLEET_VERSION = 1
-RPM = 2 * math.pi / 60.0
 _NAME = re.compile(r'^(/[A-Za-z_][A-Za-z0-9_]*)+$')
 _RIG_KEYS = {'namespace', 'scenario', 'inner_rpm', 'outer_rpm', 'faults', 'parameters',
              'schedule', 'real_time_factor'}
@@ -132,7 +133,7 @@ def _rig_entry(entry, where, base):
     for k in ('inner_rpm', 'outer_rpm'):
         if k in rig:
             out['parameters'][f'drive.{k.split("_")[0]}_speed'] = \
-                _number(rig[k], f'{where}.{k}', high=19000.0) * RPM
+                _number(rig[k], f'{where}.{k}', high=19000.0) * RAD_S_PER_RPM
     if 'real_time_factor' in rig:
         out['real_time_factor'] = _number(rig['real_time_factor'], f'{where}.real_time_factor',
                                           high=1000.0)

@@ -13,6 +13,7 @@ import numpy as np
 
 from ..cliargs import int_in_range, positive_float, writable_dir
 from .errors import AnalysisError
+from dualrotor_ros.units import M_PER_UM, UM_PER_M
 
 WHAT = ('timebase', 'orbit', 'spectrum', 'full-spectrum', 'waterfall', 'bode', 'poincare', 'chaos',
         'envelope', 'whirl', 'vector-change')
@@ -151,7 +152,7 @@ class _Run:
         sub = self._last_revs(rotor)
         kp = np.asarray(sub.keyphasors.get(rotor, ()))
         kp = kp[(kp >= sub.t_start) & (kp <= sub.t_end)]
-        sig = [(sub.probe(p) - np.mean(sub.probe(p))) * 1e6 for p in probes]
+        sig = [(sub.probe(p) - np.mean(sub.probe(p))) * UM_PER_M for p in probes]
         self.fig('timebase', plots.plot_timebase, sub.time(), sig, probes, kp,
                  title=f'Timebase, DC removed (keyphasor marks: {rotor})')
         self.numbers['timebase'] = {'t_s': [sub.t_start, sub.t_end], 'probes': list(probes),
@@ -362,7 +363,7 @@ class _Run:
         ordered = [p for pair in _pairs(probes) for p in pair]
         ordered += [p for p in probes if p not in ordered]
         pm = self._section(ordered)
-        cls = pm.classify(tol_m=self.args.tol_um * 1e-6)
+        cls = pm.classify(tol_m=self.args.tol_um * M_PER_UM)
         d = self.fig('poincare', plots.plot_poincare, pm, cls)
         _write_csv(self.out / 'poincare.csv', ['t_s'] + [f'{p}_um' for p in pm.probes],
                    [pm.t_s] + [pm.points_um[:, i] for i in range(len(pm.probes))])

@@ -20,6 +20,7 @@ import scipy.signal as sps
 
 from ..model.bearing import BEARINGS, LINE_LABELS, all_bearing_frequencies
 from .errors import AnalysisError
+from dualrotor_ros.units import UM_PER_M, rpm_to_rad_s
 
 # A marked line counts as present at this many local floors. The floor is the lower quartile
 # of the local envelope spectrum (0.76 sigma for Rayleigh-distributed noise bins; the median
@@ -29,7 +30,7 @@ PROMINENCE_PRESENT = 6.0
 RELATIVE_PRESENT = 0.1       # ... and at this fraction of the strongest line up to 3x the lines
 _FLOOR_HALF_WIDTH_HZ = 3.0   # the local floor: lower quartile of the spectrum within +- this
 MARKED_LINES = ('bpfi', 'bpfo', 'ball', 'cage')
-UNIT_SCALE = {'m': (1e6, 'µm'), 'm/s^2': (1.0, 'm/s²')}
+UNIT_SCALE = {'m': (UM_PER_M, 'µm'), 'm/s^2': (1.0, 'm/s²')}
 
 
 @dataclass
@@ -261,7 +262,7 @@ def recording_speeds(rec):
             rpm = rpm[sel]
         if len(rpm) == 0:
             raise AnalysisError(f'no {rotor}-rotor speed in the window for the kinematic lines')
-        out.append(float(np.mean(rpm)) * 2 * math.pi / 60.0)
+        out.append(rpm_to_rad_s(float(np.mean(rpm))))
     return tuple(out)
 
 

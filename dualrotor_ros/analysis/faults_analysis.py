@@ -19,6 +19,7 @@ from .errors import AnalysisError
 from .spectra import full_spectrum
 from .vectors import revolution_fit
 from dualrotor_ros.units import UM_PER_M as UM   # display: m -> µm
+from dualrotor_ros.units import rpm_to_hz
 
 WHIRL_ORDERS = (1 / 3, 1 / 2, 1.0, 2.0, 3.0)
 _ORDER_LABEL = {1 / 3: '1/3X', 1 / 2: '1/2X', 1.0: '1X', 2.0: '2X', 3.0: '3X'}
@@ -123,7 +124,7 @@ def whirl_split(x, y, fs, shaft_hz, pair=('x', 'y'), resolution_hz=None, f_max_h
 def recording_whirl(rec, x_probe, y_probe, rotor='inner', **kw):
     t, rpm = rec.speed_rpm(rotor)
     sel = (t >= rec.t_start) & (t <= rec.t_end)
-    shaft_hz = float(np.mean(rpm[sel] if sel.any() else rpm)) / 60.0
+    shaft_hz = rpm_to_hz(float(np.mean(rpm[sel] if sel.any() else rpm)))
     return whirl_split(rec.probe(x_probe), rec.probe(y_probe), rec.fs, shaft_hz,
                        (x_probe, y_probe), **kw)
 

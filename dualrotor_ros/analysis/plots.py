@@ -7,6 +7,8 @@ Axes are in µm (pk-pk where the label says pp), Hz and r/min.
 from pathlib import Path
 
 import numpy as np
+
+from dualrotor_ros.units import rpm_to_hz
 from matplotlib.figure import Figure
 from scipy.signal import find_peaks
 
@@ -133,7 +135,7 @@ def plot_waterfall(wf, path=None, svg=False, title='', f_max_hz=None, orders=(1,
     fig = _figure((7.5, 6.0))
     ax = fig.add_subplot()
     # Default span: up to 5X of the top speed, where rotor lines live.
-    fm = f_max_hz or min(wf.freq_hz[-1], 5 * max(wf.speed_rpm.max(), 1.0) / 60)
+    fm = f_max_hz or min(wf.freq_hz[-1], 5 * rpm_to_hz(max(wf.speed_rpm.max(), 1.0)))
     sel = wf.freq_hz <= fm
     amp = (wf.amplitude_um if zero_to_peak else wf.amplitude_um_pp)[:, sel]
     unit = 'µm 0-pk' if zero_to_peak else 'µm pp'
@@ -156,8 +158,8 @@ def plot_waterfall(wf, path=None, svg=False, title='', f_max_hz=None, orders=(1,
         ax.plot(wf.freq_hz[sel], base + scale * height[i], lw=0.6, color='tab:blue', zorder=z)
     rpm = np.linspace(wf.speed_rpm.min(), wf.speed_rpm.max(), 2)
     for n in orders:
-        ax.plot(n * rpm / 60.0, rpm, ls='--', lw=0.7, color='tab:red', zorder=10 ** 6)
-        ax.annotate(f'{n:g}X', (min(n * rpm[-1] / 60.0, fm), rpm[-1]), color='tab:red',
+        ax.plot(n * rpm_to_hz(rpm), rpm, ls='--', lw=0.7, color='tab:red', zorder=10 ** 6)
+        ax.annotate(f'{n:g}X', (min(n * rpm_to_hz(rpm[-1]), fm), rpm[-1]), color='tab:red',
                     fontsize=7, zorder=10 ** 6, rotation=60)
     ax.set_xlim(0, fm)
     ax.set_xlabel('frequency (Hz)')

@@ -11,7 +11,7 @@ import yaml
 
 from .. import topics as T
 from .errors import AnalysisError
-from dualrotor_ros.units import RPM_PER_RAD_S
+from dualrotor_ros.units import RPM_PER_HZ, RPM_PER_RAD_S
 
 
 @dataclass
@@ -134,7 +134,7 @@ class Recording:
         """(t s, speed r/min) per revolution from the keyphasor, else from joint_states."""
         kp = np.asarray(self.keyphasors.get(rotor, ()), dtype=float)
         if len(kp) >= 2:
-            return 0.5 * (kp[1:] + kp[:-1]), 60.0 / np.diff(kp)
+            return 0.5 * (kp[1:] + kp[:-1]), RPM_PER_HZ / np.diff(kp)
         t, w = self.speeds.get(rotor, (np.empty(0), np.empty(0)))
         if len(t) == 0:
             raise AnalysisError(

@@ -17,6 +17,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from .errors import AnalysisError
+from dualrotor_ros.units import RPM_PER_HZ
 from dualrotor_ros.units import UM_PER_M as UM   # display: m -> µm
 
 
@@ -26,7 +27,7 @@ class VectorSet:
 
     order: int
     t_s: np.ndarray                   # revolution start (keyphasor) times
-    speed_rpm: np.ndarray             # 60 / revolution period
+    speed_rpm: np.ndarray             # RPM_PER_HZ / revolution period
     amplitude_um_pp: np.ndarray
     phase_lag_deg: np.ndarray         # 0 <= lag < 360
     complex_m: np.ndarray             # C_n in m: x_n = Re(C_n exp(j n theta))
@@ -140,7 +141,7 @@ def probe_vectors(t, x, kp_times, order=1, probes=None, rotor='inner'):
     probes = [''] * coef.shape[2] if probes is None else list(probes)
     if len(probes) != coef.shape[2]:
         raise AnalysisError(f'{len(probes)} probe names for {coef.shape[2]} signals')
-    speed = 60.0 / period
+    speed = RPM_PER_HZ / period
     return [VectorSet(order, tk, speed, _amp_pp_um(c), _lag_deg(c), c, name, rotor)
             for c, name in zip(np.ascontiguousarray(coef[:, 0, :].T), probes)]
 

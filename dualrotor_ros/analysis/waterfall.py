@@ -7,6 +7,7 @@ import scipy.signal as sps
 from .errors import AnalysisError
 from .spectra import _ENBW_BINS, _segment
 from dualrotor_ros.units import UM_PER_M as UM   # display: m -> µm
+from dualrotor_ros.units import rpm_to_hz
 
 
 @dataclass
@@ -34,7 +35,7 @@ class Waterfall:
 
     def order_track(self, order=1.0):
         """Amplitude (µm 0-pk) along the order line f = order * speed / 60 (nearest bin)."""
-        f = order * self.speed_rpm / 60.0
+        f = order * rpm_to_hz(self.speed_rpm)
         idx = np.clip(np.round(f / self.resolution_hz).astype(int), 0, len(self.freq_hz) - 1)
         return self.amplitude_um[np.arange(len(idx)), idx]
 

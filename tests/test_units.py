@@ -1,0 +1,23 @@
+"""dualrotor_ros.units against independent definitions: 1 r/min is one turn (2 pi rad) per 60 s,
+a rotation frequency in Hz is turns per second, 1 m is 10^6 µm."""
+import math
+
+import pytest
+
+from dualrotor_ros import units
+
+
+def test_speed_conversions():
+    assert units.rpm_to_rad_s(60.0) == pytest.approx(2 * math.pi, rel=1e-15)
+    assert units.rad_s_to_rpm(math.pi) == pytest.approx(30.0, rel=1e-15)
+    assert units.rpm_to_hz(3000.0) == pytest.approx(50.0, rel=1e-15)
+    assert units.hz_to_rpm(2.5) == pytest.approx(150.0, rel=1e-15)
+    # Hz -> rad/s through r/min is 2 pi f
+    assert units.rpm_to_rad_s(units.hz_to_rpm(7.0)) == pytest.approx(14 * math.pi, rel=1e-15)
+
+
+def test_length_conversions():
+    assert units.m_to_um(2.5e-6) == pytest.approx(2.5, rel=1e-15)
+    assert units.um_to_m(40.0) == pytest.approx(4e-5, rel=1e-15)
+    assert units.UM_PER_M * units.M_PER_UM == pytest.approx(1.0, rel=1e-15)
+    assert units.RAD_S_PER_RPM * units.RPM_PER_RAD_S == pytest.approx(1.0, rel=1e-15)
