@@ -5,8 +5,9 @@
   so ``pytest -m "not ros"`` runs the pure-Python tests without rclpy or DDS. A module uses ROS
   when it imports rclpy, a ROS message/runtime package or a node of dualrotor_ros (anywhere in
   the module, also inside a function or through ``pytest.importorskip``), the rig test support,
-  another test module that uses ROS, or the ROS helpers of bagtools (``ros_env``,
-  ``start_publisher``: ROS processes on their own domain). A test may also carry the mark itself.
+  another test module or a tests/support module that uses ROS, or the ROS helpers of bagtools
+  (``ros_env``, ``start_publisher``: ROS processes on their own domain). A test may also carry
+  the mark itself.
 """
 import ast
 import functools
@@ -22,6 +23,7 @@ ROS_PACKAGES = {'rclpy', 'rosidl_runtime_py', 'rosidl_parser', 'rosbag2_py', 'la
                 'std_srvs', 'rcl_interfaces', 'builtin_interfaces'}
 ROS_MODULE_PREFIXES = ('dualrotor_ros.nodes',)
 BAGTOOLS_ROS_NAMES = {'ros_env', 'start_publisher'}
+SUPPORT_PACKAGE = 'support'     # tests/support/: fixtures, judged by their own imports
 
 
 def _imported(tree):
@@ -54,6 +56,10 @@ def uses_ros(path, _visiting=()):
             return True
         if top == 'bagtools' and BAGTOOLS_ROS_NAMES & set(names):
             return True
+        if top == SUPPORT_PACKAGE and module != top:   # a fixture module that may use ROS
+            helper = os.path.join(TESTS_DIR, *module.split('.')) + '.py'
+            if os.path.isfile(helper) and uses_ros(helper, _visiting + (path,)):
+                return True
         if top.startswith('test_') and top != os.path.splitext(os.path.basename(path))[0]:
             sibling = os.path.join(TESTS_DIR, top + '.py')
             if os.path.isfile(sibling) and uses_ros(sibling, _visiting + (path,)):

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from dualrotor_ros.analysis.synthetic import logistic_map
+from support.synthetic import logistic_map
 from dualrotor_ros.analysis import AnalysisError, zero_one_test
 
 

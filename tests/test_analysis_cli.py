@@ -7,7 +7,7 @@ import yaml
 
 from dualrotor_ros import topics as T
 from dualrotor_ros.analysis.cli import main
-from dualrotor_ros.analysis.synthetic import write_synthetic_bag
+from support.synthetic import write_synthetic_bag
 
 
 @pytest.fixture(scope='module')

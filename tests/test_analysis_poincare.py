@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from dualrotor_ros.analysis.synthetic import logistic_map
+from support.synthetic import logistic_map
 from dualrotor_ros.analysis import (AnalysisError, classify_motion, closed_curve_fraction,
                                     equivalent_period, poincare_section)
 

@@ -4,7 +4,7 @@ import pytest
 
 from dualrotor_ros import topics as T
 from dualrotor_ros.analysis import AnalysisError, load_recording, recording_vectors
-from dualrotor_ros.analysis.synthetic import write_synthetic_bag
+from support.synthetic import write_synthetic_bag
 
 FS = 2000.0
 

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from dualrotor_ros.analysis import AnalysisError, Recording, recording_waterfall
-from dualrotor_ros.analysis.synthetic import keyphasor_times, rotor_angle
+from support.synthetic import keyphasor_times, rotor_angle
 
 FS, DUR = 1000.0, 20.0
 

@@ -540,7 +540,7 @@ for _case in CASES:
 # -- running ---------------------------------------------------------------------------------
 def make_files(root):
     """The files the placeholders name."""
-    from dualrotor_ros.analysis.synthetic import write_synthetic_bag
+    from support.synthetic import write_synthetic_bag
     files = {'missing': os.path.join(root, 'no_such.mcap'),
              'garbage': os.path.join(root, 'garbage.mcap'),
              'empty': os.path.join(root, 'empty.mcap'),

@@ -16,7 +16,7 @@ from test_rosbag2_bags import Topic, build, encode, write_rosbag2
 
 from dualrotor_ros import topics as T
 from dualrotor_ros.analysis import AnalysisError, load_recording
-from dualrotor_ros.analysis.synthetic import synthetic_signals, write_bag
+from support.synthetic import synthetic_signals, write_bag
 from dualrotor_ros.bag.qos import qos_dict
 
 FS = 2000.0

@@ -6,7 +6,7 @@ import pytest
 
 from dualrotor_ros.analysis import AnalysisError, zero_one_test
 from dualrotor_ros.analysis.poincare import classify_motion, section_spectrum
-from dualrotor_ros.analysis.synthetic import logistic_map
+from support.synthetic import logistic_map
 from dualrotor_ros.studies.evidence import assess, base_difference, group, kind, reassess
 from dualrotor_ros.studies.lyapunov import exponent_uncertainty
 

@@ -1,4 +1,4 @@
-"""Synthetic rig recordings with known content, for tests and demos of the analysis.
+"""Synthetic rig recordings with known content: a test fixture for the analysis.
 
 Writes the topic contract (topics.py) through the project's bag writer, without ROS: each
 probe carries a known 1X (and 2X) vector of its rotor, plus keyphasors, joint_states and
@@ -7,8 +7,8 @@ rig_info. The speed may ramp linearly (run-up / coast-down).
 import numpy as np
 import yaml
 
-from .. import topics as T
-from dualrotor_ros.units import RAD_S_PER_RPM
+from dualrotor_ros import topics as T
+from dualrotor_ros.units import M_PER_UM, RAD_S_PER_RPM
 
 DEFAULT_PROBES = ('inner_disk_x', 'inner_disk_y', 'outer_rotor_x', 'outer_rotor_y')
 
@@ -64,7 +64,7 @@ def synthetic_signals(duration=2.0, fs=2000.0, rpm_inner=3000.0, ratio=1.2, rpm_
         sig[base + '_y'] = 0.5e-6 * a * np.sin(ph)
         if noise_um:
             for p in (base + '_x', base + '_y'):
-                sig[p] = sig[p] + noise_um * 1e-6 * rng.standard_normal(len(t))
+                sig[p] = sig[p] + noise_um * M_PER_UM * rng.standard_normal(len(t))
     return t, sig, kps, speeds
 
 
@@ -74,8 +74,8 @@ def write_bag(path, t, signals, keyphasors=None, speeds=None, fs=None, block=100
 
     drop_blocks: block indices left out (to make gaps); omit: contract topics not written.
     """
-    from ..bag import cdr
-    from ..bag.writer import BagWriter
+    from dualrotor_ros.bag import cdr
+    from dualrotor_ros.bag.writer import BagWriter
 
     names = tuple(signals)
     layout = T.PointCloudLayout(names)

@@ -1,0 +1,1 @@
+"""Test fixtures and helpers (not tests): imported as `support.<module>`."""
