@@ -139,7 +139,7 @@ BAD_SETTINGS = [
     (['--clock', 'nan'], 'clock_hz (--clock) must be a finite number in [0, 10000], got nan'),
     (['--delay', '1e9'], 'delay_s (--delay) must be a finite number in [0, 3600], got 1e+09'),
     (['--ros-args', '-p', 'rate:=abc'], "rate (--rate) must be a number, got 'abc'"),
-    (['--ros-args', '--params-file', '/nonexistent/replay.yaml'], 'bad --ros-args:'),
+    (['--ros-args', '--params-file', '/nonexistent/replay.yaml'], '/nonexistent/replay.yaml'),
 ]
 
 

@@ -13,13 +13,10 @@ a few seconds the monitor hosts one itself (with --window), so it also works on 
 from dualrotor_ros.nodes import launch_guard  # noqa: F401
 import argparse
 import math
-import signal
 import sys
-import threading
 import time
 
-import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -28,7 +25,7 @@ from dualrotor_ros import topics as T
 from dualrotor_ros import units
 from dualrotor_ros.cliargs import float_in_range, int_in_range
 from dualrotor_ros.fleet import NAMESPACE_HELP, namespaced_argv
-from dualrotor_ros.nodes.lifecycle import ArgumentError, check_ros_arguments, init_rclpy
+from dualrotor_ros.nodes.lifecycle import run_node
 from dualrotor_ros.nodes.node_help import plain_arguments
 
 VIBRATION_WAIT_S = 4.0   # discovery of a separately started vibration node
@@ -43,10 +40,12 @@ def sensor_qos(depth):
 
 class Monitor(Node):
 
-    def __init__(self, plain):
+    def __init__(self, plain, window_s=1.0, period_s=1.0, count=0):
         super().__init__('monitor')
         self.plain = plain
+        self.window_s, self.period_s, self.count = window_s, period_s, count
         self.shown = 0
+        self.hosted = self.hosted_executor = None   # a vibration node of our own, if needed
         self.latest = {}          # 'direct' / rotor -> JointState
         self.speeds_rpm = None
         for key, topic in T.VIBRATION.items():
@@ -59,6 +58,44 @@ class Monitor(Node):
 
     def vibration_published(self):
         return self.count_publishers(T.VIBRATION['direct']) > 0
+
+    def run(self, stop):
+        """run_node's main thread: a dashboard every period until stopped or `count` shown.
+        This node's callbacks run on the life cycle's executor thread; a hosted vibration node
+        is spun here, between dashboards."""
+        started = time.monotonic()
+        next_show = started + self.period_s
+        try:
+            while not stop.is_set() and (self.count == 0 or self.shown < self.count):
+                now = time.monotonic()
+                if self.hosted is None and now - started > VIBRATION_WAIT_S \
+                        and not self.vibration_published():
+                    self.host_vibration()
+                wait = min(0.05, max(0.0, next_show - now))
+                if self.hosted_executor is not None:
+                    self.hosted_executor.spin_once(timeout_sec=wait)
+                else:
+                    stop.wait(wait)
+                now = time.monotonic()
+                if now >= next_show:
+                    next_show += self.period_s * max(1, math.ceil((now - next_show)
+                                                                  / self.period_s))
+                    self.show()
+        except BrokenPipeError:
+            pass   # the reader of our output (e.g. `| head`) has gone
+
+    def host_vibration(self):
+        from dualrotor_ros.nodes.vibration import Vibration   # analysis only if needed
+        self.hosted = Vibration(window_s=self.window_s, period_s=self.period_s)
+        self.hosted_executor = SingleThreadedExecutor(context=self.context)
+        self.hosted_executor.add_node(self.hosted)
+        self.get_logger().info('no vibration node on the graph: computing here')
+
+    def close(self):
+        """run_node, after run() returned: the hosted vibration node goes first."""
+        if self.hosted is not None:
+            self.hosted_executor.shutdown()
+            self.hosted.destroy_node()
 
     # -- dashboard -------------------------------------------------------------------------
     def render(self):
@@ -106,49 +143,10 @@ def main(args=None):
                    help='append dashboards instead of redrawing (default when not a terminal)')
     # plain_arguments, not rclpy's remove_ros_args: that parses (and raises on) params files.
     a = p.parse_args(plain_arguments(argv))
-    # Own signal handling: SIGINT ends the loop between callbacks. rclpy's handler raised
-    # KeyboardInterrupt inside the executor's wait, which left the task coroutine it had just
-    # created unawaited ("RuntimeWarning: coroutine ... was never awaited" at exit).
-    # The ROS arguments are checked as the shared node life cycle does (one line, exit 2).
-    try:
-        check_ros_arguments(argv)
-        init_rclpy(argv)
-    except ArgumentError as exc:
-        print(f'monitor: error: {exc}', file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        return 130
-    stop = threading.Event()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
-    node = Monitor(a.plain or not sys.stdout.isatty())
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    hosted = None
-    started = time.monotonic()
-    next_show = started + a.period
-    try:
-        while not stop.is_set() and rclpy.ok() and (a.count == 0 or node.shown < a.count):
-            executor.spin_once(timeout_sec=0.05)
-            now = time.monotonic()
-            if hosted is None and now - started > VIBRATION_WAIT_S \
-                    and not node.vibration_published():
-                from dualrotor_ros.nodes.vibration import Vibration   # analysis only if needed
-                hosted = Vibration(window_s=a.window, period_s=a.period)
-                executor.add_node(hosted)
-                node.get_logger().info('no vibration node on the graph: computing here')
-            if now >= next_show:
-                next_show += a.period * max(1, math.ceil((now - next_show) / a.period))
-                node.show()
-    except (ExternalShutdownException, BrokenPipeError):
-        pass   # the context went down, or the reader of our output (e.g. `| head`) has gone
-    finally:
-        executor.shutdown()
-        if hosted is not None:
-            hosted.destroy_node()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    # The shared life cycle: bad ROS arguments are one line (exit 2); a signal ends run()
+    # between dashboards, then the nodes go down in order.
+    return run_node('monitor', lambda: Monitor(a.plain or not sys.stdout.isatty(), a.window,
+                                               a.period, a.count), argv)
 
 
 if __name__ == '__main__':

@@ -13,20 +13,14 @@ wait_for_subscribers.
 # First, before rclpy and numpy: a quiet Ctrl-C while the imports run (launch_guard.py).
 from dualrotor_ros.nodes import launch_guard  # noqa: F401
 import math
-import signal
 import sys
 import threading
 import time
 
-import rclpy
-from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
-                              ParameterUninitializedException)
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
-from rclpy.utilities import remove_ros_args
 from rcl_interfaces.msg import ParameterDescriptor
 from rosgraph_msgs.msg import Clock
 
@@ -35,6 +29,8 @@ from dualrotor_ros.bag.cli import OneLineArgumentParser
 from dualrotor_ros.bag.errors import BagError
 from dualrotor_ros.bag.reader import open_bag
 from dualrotor_ros.nodes.bag_ros import message_class, publisher_qos
+from dualrotor_ros.nodes.lifecycle import run_node
+from dualrotor_ros.nodes.node_help import plain_arguments
 
 QUEUE_DEPTH = 1000
 SUBSCRIBER_WAIT_S = 10.0
@@ -66,7 +62,7 @@ def check_setting(name, value):
 
 class Replay(Node):
 
-    def __init__(self, stop=None, **overrides):
+    def __init__(self, **overrides):
         super().__init__('replay', parameter_overrides=[
             Parameter(k, value=v) for k, v in overrides.items() if v is not None])
         self.declare_parameter('bag', '')
@@ -79,7 +75,7 @@ class Replay(Node):
         self.declare_parameter('clock_hz', 0.0, number)
         self.declare_parameter('delay_s', 0.0, number)
         self.declare_parameter('wait_for_subscribers', False)
-        self.stop = stop or threading.Event()   # set by SIGINT/SIGTERM
+        self.stop = threading.Event()   # run() takes the life cycle's
         param = self.get_parameter
         path = param('bag').value
         if not path:
@@ -129,6 +125,7 @@ class Replay(Node):
             Clock, contract.CLOCK, QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)) \
             if self.clock_hz > 0 else None
         self.published = 0
+        self.completed = False
 
     def await_subscribers(self):
         deadline = time.monotonic() + SUBSCRIBER_WAIT_S
@@ -138,6 +135,16 @@ class Replay(Node):
             self.stop.wait(0.05)
         self.get_logger().warn('not every topic has a subscriber; playing anyway')
         return False
+
+    def run(self, stop):
+        """run_node's main thread: play until done or stopped."""
+        self.stop = stop
+        self.play()
+        self.completed = not stop.is_set()
+
+    def close(self):
+        self.get_logger().info(f'replayed {self.published} messages'
+                               + ('' if self.completed else ' (stopped)'))
 
     def play(self):
         """Play the bag (repeatedly with loop) until done or the context shuts down."""
@@ -199,75 +206,13 @@ def parse_args(argv):
     return vars(parser.parse_args(argv))
 
 
-def _install_signal_handlers(stop):
-    """First SIGINT/SIGTERM: stop playback (or do not start it); a second one: stop now."""
-    def handler(*_):
-        if stop.is_set():
-            raise KeyboardInterrupt
-        stop.set()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, handler)
-
-
 def main(args=None):
-    # Signals first: Ctrl-C while rclpy starts or the bag loads gives no traceback.
-    stop = threading.Event()
-    _install_signal_handlers(stop)
-    try:
-        return _run(sys.argv if args is None else args, stop)
-    except KeyboardInterrupt:
-        print('replay: interrupted', file=sys.stderr)
-        return 130
-
-
-def _first_line(exc):
-    return (str(exc).strip().splitlines() or [type(exc).__name__])[0]
-
-
-def _run(argv, stop):
-    # Own signal handling: a signal stops playback, then everything shuts down in order.
-    try:
-        ros_free_argv = remove_ros_args(argv)
-        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    except Exception as exc:   # bad --ros-args (missing or malformed params file, ...)
-        print(f'replay: error: bad --ros-args: {_first_line(exc)}', file=sys.stderr)
-        return 1
-    overrides = parse_args(ros_free_argv[1:])
-    node = None
-    exit_code = 0
-    executor = SingleThreadedExecutor()
-    playing = threading.Event()
-    playing.set()
-
-    def spin():
-        while playing.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=0.05)
-
-    # Spin in the background for parameter services; playback keeps the main thread.
-    spinner = threading.Thread(target=spin)
-    try:
-        node = Replay(stop=stop, **overrides)
-        executor.add_node(node)
-        spinner.start()
-        if not stop.is_set():
-            node.play()
-        node.get_logger().info(f'replayed {node.published} messages'
-                               + (' (stopped)' if stop.is_set() else ''))
-    except BagError as exc:
-        print(f'replay: error: {exc}', file=sys.stderr)
-        exit_code = 1
-    except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
-        print(f'replay: error: {_first_line(exc)}', file=sys.stderr)
-        exit_code = 1
-    finally:
-        playing.clear()
-        if spinner.is_alive():
-            spinner.join()
-        executor.shutdown(timeout_sec=1.0)
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return exit_code
+    argv = list(sys.argv if args is None else args)
+    # plain_arguments, not rclpy's remove_ros_args: that parses (and raises on) params files.
+    overrides = parse_args(plain_arguments(argv))
+    # The shared life cycle: a signal stops playback (or the start), then everything shuts down
+    # in order; bad --ros-args and bad settings are one line.
+    return run_node('replay', lambda: Replay(**overrides), argv, errors=(BagError,))
 
 
 if __name__ == '__main__':
