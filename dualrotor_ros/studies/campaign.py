@@ -656,14 +656,14 @@ def prepare(campaign, out):
 def run_campaign(campaign, out, jobs=None, scheduler=None, progress=True):
     """Run (or resume) a campaign into ``out``; returns a summary dict."""
     from tqdm import tqdm
-    from .sweep import _dask_results, _local_results
+    from .sweep.runners import dask_results, local_results
     out = Path(out)
     runs, todo = prepare(campaign, out)
     jobs = jobs or os.cpu_count() or 1
     tasks = [{'run': r, 'settings': campaign.settings, 'out': str(out.resolve())} for r in todo]
     wall0 = time.perf_counter()
-    results = (_dask_results(tasks, scheduler, fn=run_one) if scheduler
-               else _local_results(tasks, min(jobs, max(len(tasks), 1)), fn=run_one))
+    results = (dask_results(tasks, scheduler, fn=run_one) if scheduler
+               else local_results(tasks, min(jobs, max(len(tasks), 1)), fn=run_one))
     index = out / INDEX
     done = []
     with tqdm(total=len(tasks), desc='campaign', unit='run', disable=not progress,
@@ -701,10 +701,10 @@ def _parser():
 
 
 def main(argv=None):
-    from .sweep import _scheduler_address_ok
+    from .sweep.cli import scheduler_address_ok
     args = _parser().parse_args(argv)
     try:
-        if args.scheduler is not None and not _scheduler_address_ok(args.scheduler):
+        if args.scheduler is not None and not scheduler_address_ok(args.scheduler):
             raise CampaignError(f"--scheduler must be a Dask scheduler address such as "
                                 f"tcp://127.0.0.1:8786, got '{args.scheduler}'")
         campaign = load_spec(args.spec)

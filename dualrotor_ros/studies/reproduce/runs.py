@@ -10,7 +10,7 @@ import numpy as np
 from dualrotor_ros.model.bearing import bearing_frequencies
 from dualrotor_ros.model import Simulator, load_parameters
 
-from ..sweep import _point_params, refined_grid, spec_from_named
+from ..sweep import point_params, refined_grid, spec_from_named
 from .data import intermittency_path, model_overrides, read_intermittency, write_intermittency
 from .settings import INTERMITTENCY_MODELS, RPM, S2_BEARINGS, SCENARIO, UM
 
@@ -143,7 +143,7 @@ def section_run(task):
     scenario, parameter, value, dt, transient, n_teq_rec = task
     spec_task = {'scenario': scenario, 'parameter': parameter, 'overrides': {}, 'beta': None,
                  'dt': dt}
-    params, n_teq, kp_step = _point_params(spec_task, value)
+    params, n_teq, kp_step = point_params(spec_task, value)
     q = n_teq // kp_step
     sim = Simulator(params, max_block_samples=n_teq)
     for _ in range(2 * transient):
@@ -166,7 +166,7 @@ def intermittency_run(task):
     scenario, parameter, value, dt, transient, n = task
     spec_task = {'scenario': scenario, 'parameter': parameter, 'overrides': {}, 'beta': None,
                  'dt': dt}
-    params, n_teq, _ = _point_params(spec_task, value)
+    params, n_teq, _ = point_params(spec_task, value)
     sim = Simulator(params, max_block_samples=n_teq)
     for _ in range(transient):
         sim.advance(n_teq)
