@@ -11,6 +11,7 @@ as PointCloud2.data take `bytes`: the fast path, one copy instead of element by 
 of ints is two orders of magnitude slower for a rig block).
 """
 import functools
+from collections.abc import Callable
 
 from .. import compat
 from . import msgdefs
@@ -18,7 +19,7 @@ from .errors import BagError
 
 
 @functools.lru_cache(maxsize=None)
-def encoder(type_name):
+def encoder(type_name: str) -> Callable[[dict], bytes]:
     """The encoder function for a type ('sensor_msgs/msg/PointCloud2'), built once."""
     full_name = msgdefs.full_type_name(type_name)
     try:
@@ -27,6 +28,6 @@ def encoder(type_name):
         raise BagError(f'cannot serialise {full_name}: {exc}') from None
 
 
-def encode(type_name, message):
+def encode(type_name: str, message: dict) -> bytes:
     """Serialise `message` (a dict) of `type_name` to CDR bytes with encapsulation header."""
     return encoder(type_name)(message)

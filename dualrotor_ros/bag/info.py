@@ -3,10 +3,11 @@ import os
 import sys
 import time
 from collections import Counter
+from collections.abc import Callable
 
 from mcap.opcode import Opcode
 
-from .reader import open_bag
+from .reader import BagReader, McapFileInfo, open_bag
 from .scan import Scanner, ScanStop, data_records
 
 
@@ -25,16 +26,17 @@ def _time_text(ns):
 
 
 SERVICE_EVENT_SUFFIX = '/_service_event'
+Problems = list[tuple[str, str]]   # (file, text)
 
 
-def is_service_event_topic(name, type_name):
+def is_service_event_topic(name: str, type_name: str) -> bool:
     """rosbag2's rule: '<service>/_service_event' of type 'pkg/srv/Name_Event'."""
     return (len(name) > len(SERVICE_EVENT_SUFFIX) and name.endswith(SERVICE_EVENT_SUFFIX)
             and '/srv/' in type_name and type_name.endswith('_Event')
             and len(type_name) > len('_Event'))
 
 
-def format_info(bag):
+def format_info(bag: BagReader) -> str:
     """The `ros2 bag info` text for an open BagReader (service-event topics listed as services,
     their messages not counted under Messages, as rosbag2 does)."""
     all_topics = sorted(bag.topics().values(), key=lambda t: t.name)
@@ -72,7 +74,7 @@ def format_info(bag):
     return '\n'.join(lines)
 
 
-def validate_file(info):
+def validate_file(info: McapFileInfo) -> tuple[list[str], list[str], list[str]]:
     """(errors, warnings, notes) for one MCAP file.
 
     Scans every record, decompresses and CRC-checks every chunk, checks the data-section CRC,
@@ -171,7 +173,7 @@ def validate_file(info):
     return errors, warnings, notes
 
 
-def validate_bag(bag):
+def validate_bag(bag: BagReader) -> tuple[Problems, Problems, Problems]:
     """(errors, warnings, notes), each a list of (file, text), for the bag's files and its
     metadata.yaml."""
     errors, warnings, notes = [], [], []
@@ -196,7 +198,9 @@ def validate_bag(bag):
     return errors, warnings, notes
 
 
-def main(path, check=True, strict=False, out=print, err=None):
+def main(path: str, check: bool = True, strict: bool = False,
+         out: Callable[[str], object] = print,
+         err: Callable[[str], object] | None = None) -> int:
     """Print the info (warnings and problems go to stderr); returns the exit code.
 
     Default mode: errors fail (exit 1), warnings are printed and pass (exit 0).

@@ -31,7 +31,7 @@ def _prefixes():
 
 
 @functools.lru_cache(maxsize=None)
-def package_share_directory(package):
+def package_share_directory(package: str) -> str:
     """share/<package> of the first prefix whose ament resource index registers the package."""
     for prefix in _prefixes():
         marker = os.path.join(prefix, 'share', 'ament_index', 'resource_index', 'packages', package)
@@ -41,7 +41,7 @@ def package_share_directory(package):
         f'package {package!r} is not in the ament index (searched {", ".join(_prefixes())})')
 
 
-def split_type_name(type_name):
+def split_type_name(type_name: str) -> tuple[str, str]:
     """'sensor_msgs/msg/PointCloud2' or 'sensor_msgs/PointCloud2' -> (package, type)."""
     parts = type_name.split('/')
     if len(parts) == 3 and parts[1] == 'msg':
@@ -60,13 +60,13 @@ def _interface_file(type_name, extension):
 
 
 @functools.lru_cache(maxsize=None)
-def msg_text(type_name):
+def msg_text(type_name: str) -> str:
     """Raw text of the type's .msg file, comments kept."""
     with open(_interface_file(type_name, '.msg'), encoding='utf-8') as f:
         return f.read()
 
 
-def dependencies(type_name, text):
+def dependencies(type_name: str, text: str) -> list[str]:
     """Message types used by the fields of `text`, as written (`pkg/Type`), sorted, each once."""
     package, _ = split_type_name(type_name)
     found = set()
@@ -83,7 +83,7 @@ def dependencies(type_name, text):
 
 
 @functools.lru_cache(maxsize=None)
-def schema_text(type_name):
+def schema_text(type_name: str) -> str:
     """The `ros2msg` schema text rosbag2 writes for `type_name`.
 
     Root .msg text, then every dependency once, depth first, each message's own dependencies in
@@ -103,14 +103,14 @@ def schema_text(type_name):
 
 
 @functools.lru_cache(maxsize=None)
-def type_hash(type_name):
+def type_hash(type_name: str) -> str:
     """RIHS01 type hash from share/<pkg>/msg/<Type>.json ('' when the file has none)."""
     with open(_interface_file(type_name, '.json'), encoding='utf-8') as f:
         hashes = json.load(f).get('type_hashes', [])
     return hashes[0]['hash_string'] if hashes else ''
 
 
-def full_type_name(type_name):
+def full_type_name(type_name: str) -> str:
     """'sensor_msgs/PointCloud2' -> 'sensor_msgs/msg/PointCloud2' (the name rosbag2 stores)."""
     package, name = split_type_name(type_name)
     return f'{package}/msg/{name}'
@@ -128,13 +128,13 @@ SERVICE_EVENT_INFO = ('uint8 event_type\nbuiltin_interfaces/Time stamp\nchar[16]
                       'int64 sequence_number\n')
 
 
-def is_service_event_type(type_name):
+def is_service_event_type(type_name: str) -> bool:
     parts = type_name.split('/')
     return (len(parts) == 3 and parts[1] == 'srv' and parts[2].endswith(SERVICE_EVENT_SUFFIX)
             and len(parts[2]) > len(SERVICE_EVENT_SUFFIX))
 
 
-def is_service_text(text):
+def is_service_text(text: str) -> bool:
     """True if a schema text is a .srv definition (a `---` line before any MSG section)."""
     return bool(SRV_SPLIT.search(SECTION_SEPARATOR.split(_drop_srv_header(text))[0]))
 
@@ -151,7 +151,7 @@ def _drop_srv_header(text):
     return stripped
 
 
-def service_event_definition(type_name, srv_text):
+def service_event_definition(type_name: str, srv_text: str) -> tuple[str, str]:
     """(decoder name, ros2msg text) of the `pkg/srv/Name_Event` message for a stored .srv schema.
 
     The Event is `service_msgs/ServiceEventInfo info`, `Name_Request[<=1] request`,

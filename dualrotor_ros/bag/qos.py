@@ -1,4 +1,6 @@
 """QoS profiles as rosbag2 Jazzy stores them (metadata v9: enum values are strings)."""
+from collections.abc import Iterable
+
 import yaml
 
 INFINITE_DURATION = {'sec': 9223372036, 'nsec': 854775807}
@@ -21,12 +23,12 @@ def qos_dict(history='unknown', depth=0, reliability='reliable', durability='vol
     }
 
 
-def dump_profiles(profiles):
+def dump_profiles(profiles: Iterable[dict]) -> str:
     """List of QoS dicts -> the YAML string stored in the channel metadata."""
     return yaml.safe_dump(list(profiles), sort_keys=False, default_flow_style=False)
 
 
-def load_profiles(text):
+def load_profiles(text: str) -> list[dict]:
     """Channel metadata YAML (v9 strings or v8 ints) -> list of dicts; '' -> []."""
     profiles = yaml.safe_load(text) if text else None
     return list(profiles) if isinstance(profiles, list) else []

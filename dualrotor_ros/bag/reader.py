@@ -3,6 +3,8 @@ bare `.mcap` files. Used by the analysis, replay and `dualrotor bag info`; needs
 
 Every bad input raises BagError naming the file and the problem.
 """
+from __future__ import annotations   # BagReader is defined below open_bag
+
 import contextlib
 import heapq
 import io
@@ -11,7 +13,7 @@ import re
 import struct
 import zlib
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import BinaryIO, NamedTuple
 
 import yaml
 from mcap.opcode import Opcode
@@ -68,7 +70,7 @@ class McapFileInfo:
         return self.summary.statistics
 
 
-def open_bag(path):
+def open_bag(path: str | os.PathLike) -> BagReader:
     """Open a bag directory or a bare .mcap file; raises BagError on any bad input."""
     return BagReader(path)
 
@@ -77,7 +79,7 @@ def _file_error(path, problem):
     return BagError(f'{path}: {problem}')
 
 
-def read_footer(path, stream, size):
+def read_footer(path: str, stream: BinaryIO, size: int) -> Footer:
     """Check the magic at both ends and return the Footer record; BagError if it is not a
     finished MCAP file."""
     if size == 0:
@@ -98,7 +100,7 @@ def read_footer(path, stream, size):
                   summary_crc=summary_crc)
 
 
-def check_summary_crc(path, stream, size, footer):
+def check_summary_crc(path: str, stream: BinaryIO, size: int, footer: Footer) -> None:
     """The footer's CRC over the summary section (the mcap reader does not check it)."""
     if footer.summary_crc == 0 or footer.summary_start == 0:
         return
@@ -128,7 +130,7 @@ def _bag_errors(path, missing, corrupted):
         raise _file_error(path, f'{corrupted} ({type(exc).__name__}: {exc})') from None
 
 
-def read_file_info(path):
+def read_file_info(path: str) -> McapFileInfo:
     """Open one MCAP file and read its header and summary; BagError if it is not usable."""
     with _bag_errors(path, 'no such file', 'corrupted MCAP file'):
         size = os.path.getsize(path)
@@ -166,7 +168,7 @@ def _parse_rosbag2_record(path, record):
     return data
 
 
-def check_metadata_version(path, version):
+def check_metadata_version(path: str, version: object) -> None:
     """BagError unless `version` is a rosbag2 metadata version this reader knows."""
     if isinstance(version, bool) or not isinstance(version, int) or version < 1:
         raise _file_error(path, f'bad or missing metadata version: {version!r}')
@@ -176,7 +178,7 @@ def check_metadata_version(path, version):
                                 f'{NEWEST_METADATA_VERSION}); update dualrotor_ros to read it')
 
 
-def load_metadata_yaml(path):
+def load_metadata_yaml(path: str) -> dict:
     """Parse and check a metadata.yaml; returns the dict under rosbag2_bagfile_information."""
     try:
         with open(path, encoding='utf-8') as f:

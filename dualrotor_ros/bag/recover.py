@@ -9,6 +9,7 @@ import contextlib
 import os
 import re
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import yaml
@@ -31,7 +32,7 @@ class RecoveryReport:
     last_log_time_ns: int = None
 
 
-def input_files(path):
+def input_files(path: str) -> list[str]:
     """The MCAP files of a bag directory (split order) or the single file."""
     if os.path.isdir(path):
         names = [n for n in os.listdir(path) if n.endswith('.mcap')]
@@ -49,7 +50,7 @@ def input_files(path):
     return files
 
 
-def default_output(path):
+def default_output(path: str) -> str:
     base = os.path.abspath(path).rstrip(os.sep)
     if not os.path.isdir(base):
         base = os.path.splitext(base)[0]
@@ -147,7 +148,7 @@ def _remove_output(writer):
         os.rmdir(writer.directory)
 
 
-def recover(path, out=None, compression='zstd'):
+def recover(path: str, out: str | None = None, compression: str = 'zstd') -> RecoveryReport:
     """Write the salvageable content of the bag/file at `path` into a new bag `out`.
 
     BagError if nothing at all can be salvaged (not MCAP, or not one complete message); the
@@ -178,7 +179,8 @@ def recover(path, out=None, compression='zstd'):
     return report
 
 
-def main(path, out=None, compression='zstd', echo=print):
+def main(path: str, out: str | None = None, compression: str = 'zstd',
+         echo: Callable[[str], object] = print) -> int:
     report = recover(path, out, compression)
     echo(f'recovered {report.message_count} messages into {report.output}')
     for topic, count in sorted(report.per_topic.items()):

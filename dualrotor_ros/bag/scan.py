@@ -5,6 +5,7 @@ salvage the complete records of a file whose writer was killed.
 """
 import struct
 import zlib
+from collections.abc import Iterator
 from io import BytesIO
 from typing import NamedTuple
 
@@ -92,7 +93,7 @@ class Scanner:
                 return
 
 
-def data_records(scanner):
+def data_records(scanner: Scanner) -> Iterator[tuple[ScannedRecord, list]]:
     """(scanned, records) for each record of the data section, chunks opened (their records
     decompressed and CRC checked); stops at DataEnd, yielded with no records."""
     for scanned in scanner.records():
@@ -105,7 +106,7 @@ def data_records(scanner):
             yield scanned, [scanned.record]
 
 
-def chunk_records(chunk, offset):
+def chunk_records(chunk: Chunk, offset: int) -> list:
     """Records inside a chunk, decompressed, CRC checked; ScanStop if it is damaged."""
     try:
         return breakup_chunk(chunk, validate_crc=True)

@@ -34,7 +34,7 @@ _MetadataDumper.add_representer(
     type(None), lambda dumper, _: dumper.represent_scalar('tag:yaml.org,2002:null', '~'))
 
 
-def dump_yaml(data):
+def dump_yaml(data: object) -> str:
     return yaml.dump(data, Dumper=_MetadataDumper, sort_keys=False, default_flow_style=False,
                      allow_unicode=True)
 
