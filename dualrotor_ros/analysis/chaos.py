@@ -18,9 +18,14 @@ a record shorter than a few periods cannot be told from chaos by any test.
 Feed it once-per-revolution or Poincaré samples: an oversampled continuous signal looks
 regular at the sampling scale and gives K near 0 whatever the dynamics.
 """
+from __future__ import annotations
+
+from collections.abc import Mapping
+
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .errors import AnalysisError
 
@@ -46,7 +51,8 @@ class ZeroOneResult:
                 'K_c_quartiles': np.percentile(self.K_c, [25, 50, 75]).tolist()}
 
 
-def spectral_lines(x, share=LINE_POWER, max_lines=8, pad=8):
+def spectral_lines(x: ArrayLike, share: float = LINE_POWER, max_lines: int = 8,
+                   pad: int = 8) -> tuple[float, ...]:
     """Frequencies (rad per sample, 0..pi) of the lines holding at least ``share`` of the
     power of the mean-removed series (Hann window, zero-padded for a fine peak position)."""
     x = np.asarray(x, float) - np.mean(x)
@@ -67,7 +73,8 @@ def spectral_lines(x, share=LINE_POWER, max_lines=8, pad=8):
     return tuple(out)
 
 
-def zero_one_test(phi, n_c=100, n_cut=None, seed=0, min_samples=100, resolution=0.0):
+def zero_one_test(phi: ArrayLike, n_c: int = 100, n_cut: int | None = None, seed: int = 0,
+                  min_samples: int = 100, resolution: float = 0.0) -> ZeroOneResult:
     """0-1 test of the scalar series phi (any unit). Returns ZeroOneResult.
 
     resolution: variations up to this size (unit of phi) are not dynamics; a series whose
@@ -166,7 +173,8 @@ def _repeat_error(x, k):
     return np.max(np.abs(x[k:] - x[:-k]), axis=1)
 
 
-def base_period(series, k_max=12, rel=1.5, quantile=20):
+def base_period(series: ArrayLike, k_max: int = 12, rel: float = 1.5,
+                quantile: float = 20) -> int:
     """Period (in returns) of the near-periodic laminar motion of a return series: the k whose
     repeat error |x_n - x_(n-k)| has the smallest lower quantile (laminar phases may hold only
     part of the record), or the smallest k within a factor ``rel`` of it (a multiple of the
@@ -180,7 +188,8 @@ def base_period(series, k_max=12, rel=1.5, quantile=20):
     return next(k for k in ks if err[k] <= rel * best)
 
 
-def laminar_phases(series, period=None, tol=None, complete_only=True):
+def laminar_phases(series: ArrayLike, period: int | None = None, tol: float | None = None,
+                   complete_only: bool = True) -> LaminarPhases:
     """Laminar phases of a return series (any unit): |x_n - x_(n-period)| < tol.
 
     series: (n,) or (n, d) returns; with d coordinates the largest coordinate change counts.
@@ -215,7 +224,7 @@ def laminar_phases(series, period=None, tol=None, complete_only=True):
                          float(tol))
 
 
-def return_map(series, period=1):
+def return_map(series: ArrayLike, period: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """(x_n, x_(n+period)): the first-return map of the period-``period`` motion. Near a
     saddle-node (type-I intermittency) it is tangent to the diagonal at the laminar channel."""
     x = np.asarray(series, dtype=float)
@@ -261,7 +270,7 @@ class Intermittency:
 TYPE_I_EXPONENT = 0.5
 
 
-def fit_power_law(eps, mean, sem):
+def fit_power_law(eps: ArrayLike, mean: ArrayLike, sem: ArrayLike) -> tuple[float, float]:
     """Weighted least squares of log(mean) = a - b log(eps) with sigma = sem / mean.
     Returns (b, standard error of b); the error is scaled up by the reduced chi-square when
     the points scatter more than their errors say."""
@@ -277,7 +286,7 @@ def fit_power_law(eps, mean, sem):
     return float(-coef[1]), float(np.sqrt(cov[1, 1] * max(1.0, chi2)))
 
 
-def settling(series, period=None, ratio=0.1):
+def settling(series: ArrayLike, period: int | None = None, ratio: float = 0.1) -> bool:
     """True when the repeat error over the base period still falls tenfold from the first to
     the last quarter of the record: an orbit being reached, whose "laminar" stretches are its
     transient."""
@@ -290,8 +299,9 @@ def settling(series, period=None, ratio=0.1):
     return bool(np.median(err[-q:]) < ratio * np.median(err[:q]))
 
 
-def intermittency(series_by_value, onset, tol=None, period=None, min_phases=5, max_err=0.15,
-                  min_cv=0.25):
+def intermittency(series_by_value: Mapping[float, ArrayLike], onset: float,
+                  tol: float | None = None, period: int | None = None, min_phases: int = 5,
+                  max_err: float = 0.15, min_cv: float = 0.25) -> Intermittency:
     """Laminar statistics of return series past an onset (a value where periodic motion is
     lost). series_by_value: {parameter value: 1-D return series}; values at or below the
     onset are ignored. tol: the laminar channel's width (unit of the series; default 1 % of

@@ -3,6 +3,8 @@
 Example: dualrotor analyze run1/ --probe inner_disk_x inner_disk_y --start 9 --end 15 \
              --what orbit,spectrum,bode --out results/ --svg
 """
+from __future__ import annotations
+
 import argparse
 import csv
 import json
@@ -417,7 +419,7 @@ def _expected_lines(truth):
     return out
 
 
-def main(argv=None):
+def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         from .recording import load_recording

@@ -12,15 +12,24 @@ Amplitudes are the envelope's zero-to-peak line amplitudes in the channel's own 
 for accelerometers, m for probes), Hann window, one average over the window unless a
 resolution is asked for.
 """
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from typing import TYPE_CHECKING
+
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 import scipy.signal as sps
 
 from ..model.bearing import BEARINGS, LINE_LABELS, all_bearing_frequencies
 from .errors import AnalysisError
 from dualrotor_ros.units import UM_PER_M, rpm_to_rad_s
+
+if TYPE_CHECKING:
+    from .recording import Recording
 
 # A marked line counts as present at this many local floors. The floor is the lower quartile
 # of the local envelope spectrum (0.76 sigma for Rayleigh-distributed noise bins; the median
@@ -189,7 +198,7 @@ class EnvelopeSpectrum:
         return fig, self.to_dict()
 
 
-def default_band(fs, markers_hz=()):
+def default_band(fs: float, markers_hz: Iterable[float] = ()) -> tuple[float, float]:
     """Band-pass for demodulation: above the defect lines and their first harmonics, below
     the anti-alias region: [max(10 x highest defect line, fs/50), 0.4 fs]."""
     highest = max([f for f in markers_hz if f > 0] or [0.0])
@@ -200,8 +209,10 @@ def default_band(fs, markers_hz=()):
     return lo, hi
 
 
-def envelope_spectrum(x, fs, band_hz=None, resolution_hz=None, channel='', unit='m/s^2',
-                      markers=(), speeds_hz=()):
+def envelope_spectrum(x: ArrayLike, fs: float, band_hz: tuple[float, float] | None = None,
+                      resolution_hz: float | None = None, channel: str = '', unit: str = 'm/s^2',
+                      markers: Iterable[Marker] = (),
+                      speeds_hz: Iterable[float] = ()) -> EnvelopeSpectrum:
     """Envelope spectrum of x (channel unit) sampled at fs (Hz).
 
     band_hz: (low, high) band-pass (4th-order Butterworth, zero phase); default
@@ -239,7 +250,9 @@ def envelope_spectrum(x, fs, band_hz=None, resolution_hz=None, channel='', unit=
     return spec
 
 
-def kinematic_markers(params, inner_speed_rad_s, outer_speed_rad_s, lines=MARKED_LINES):
+def kinematic_markers(params: Mapping[str, float], inner_speed_rad_s: float,
+                      outer_speed_rad_s: float,
+                      lines: Iterable[str] = MARKED_LINES) -> list[Marker]:
     """Markers for every bearing and line at the given drive speeds (zero lines dropped)."""
     freqs = all_bearing_frequencies(params, inner_speed_rad_s, outer_speed_rad_s)
     out = []
@@ -251,7 +264,7 @@ def kinematic_markers(params, inner_speed_rad_s, outer_speed_rad_s, lines=MARKED
     return out
 
 
-def recording_speeds(rec):
+def recording_speeds(rec: Recording) -> tuple[float, float]:
     """Mean drive speeds (rad/s, magnitudes) of both rotors over the window (keyphasors, else
     joint_states); AnalysisError when a rotor's speed cannot be told."""
     out = []
@@ -266,7 +279,9 @@ def recording_speeds(rec):
     return tuple(out)
 
 
-def recording_envelope(rec, channel, band_hz=None, resolution_hz=None, params=None):
+def recording_envelope(rec: Recording, channel: str, band_hz: tuple[float, float] | None = None,
+                       resolution_hz: float | None = None,
+                       params: Mapping[str, float] | None = None) -> EnvelopeSpectrum:
     """Envelope spectrum of an accelerometer (m/s^2) or probe (m) of a Recording, with the
     kinematic lines of all four bearings at the recording's mean speeds."""
     if channel in rec.acceleration:

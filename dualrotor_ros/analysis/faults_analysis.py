@@ -10,16 +10,24 @@ step, and the recorded fault state (the ``faults`` topic) as text.
   regime, the response to the added unbalance).
 - ``ground_truth_lines``: what the rig recorded as changed, and when, for printing.
 """
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .errors import AnalysisError
 from .spectra import full_spectrum
 from .vectors import revolution_fit
 from dualrotor_ros.units import UM_PER_M as UM   # display: m -> µm
 from dualrotor_ros.units import rpm_to_hz
+
+if TYPE_CHECKING:
+    from .recording import Recording
 
 WHIRL_ORDERS = (1 / 3, 1 / 2, 1.0, 2.0, 3.0)
 _ORDER_LABEL = {1 / 3: '1/3X', 1 / 2: '1/2X', 1.0: '1X', 2.0: '2X', 3.0: '3X'}
@@ -99,7 +107,9 @@ class WhirlSplit:
         return fig, self.to_dict()
 
 
-def whirl_split(x, y, fs, shaft_hz, pair=('x', 'y'), resolution_hz=None, f_max_hz=None):
+def whirl_split(x: ArrayLike, y: ArrayLike, fs: float, shaft_hz: float,
+                pair: tuple[str, str] = ('x', 'y'), resolution_hz: float | None = None,
+                f_max_hz: float | None = None) -> WhirlSplit:
     """Whirl split of probe signals x, y (m) at a shaft frequency shaft_hz (Hz)."""
     if not shaft_hz > 0:
         raise AnalysisError('a whirl split needs a turning shaft (keyphasor speed > 0)')
@@ -121,7 +131,8 @@ def whirl_split(x, y, fs, shaft_hz, pair=('x', 'y'), resolution_hz=None, f_max_h
                       ratio, (lo, top), s.resolution_hz, s)
 
 
-def recording_whirl(rec, x_probe, y_probe, rotor='inner', **kw):
+def recording_whirl(rec: Recording, x_probe: str, y_probe: str, rotor: str = 'inner',
+                    **kw) -> WhirlSplit:
     t, rpm = rec.speed_rpm(rotor)
     sel = (t >= rec.t_start) & (t <= rec.t_end)
     shaft_hz = rpm_to_hz(float(np.mean(rpm[sel] if sel.any() else rpm)))
@@ -195,8 +206,9 @@ class VectorChange:
         return fig, self.to_dict()
 
 
-def vector_change(t, x, kp, t_step_s, revs=8, settle_revs=2, orders=(1, 2), probe='',
-                  rotor='inner', cause=''):
+def vector_change(t: ArrayLike, x: ArrayLike, kp: ArrayLike, t_step_s: float, revs: int = 8,
+                  settle_revs: int = 2, orders: tuple[int, ...] = (1, 2), probe: str = '',
+                  rotor: str = 'inner', cause: str = '') -> VectorChange:
     """Vectors over ``revs`` whole revolutions ending at the step and over ``revs`` starting
     ``settle_revs`` revolutions after it (the transient left out)."""
     kp = np.asarray(kp, dtype=float)
@@ -220,7 +232,8 @@ def vector_change(t, x, kp, t_step_s, revs=8, settle_revs=2, orders=(1, 2), prob
                         (len(before) - 1, len(after) - 1), cause)
 
 
-def recording_vector_change(rec, probe, t_step_s, rotor='inner', **kw):
+def recording_vector_change(rec: Recording, probe: str, t_step_s: float, rotor: str = 'inner',
+                            **kw) -> VectorChange:
     kp = rec.keyphasor(rotor, minimum=6, why='a vector change across a step')
     return vector_change(rec.time(), rec.probe(probe), kp, t_step_s, probe=probe, rotor=rotor,
                          **kw)
@@ -285,7 +298,7 @@ def _check_change(i, c):
                             f"{'a finite number' if bad else 'a name'}, got {c}")
 
 
-def ground_truth(rec):
+def ground_truth(rec: Recording) -> GroundTruth | None:
     """GroundTruth from a Recording's ``faults`` messages (None when none were recorded)."""
     if not rec.faults:
         return None

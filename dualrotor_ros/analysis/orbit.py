@@ -1,12 +1,20 @@
 """Orbits: X against Y of a probe pair, unfiltered or nX-filtered, with keyphasor dots."""
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.interpolate import CubicSpline
 
 from .errors import AnalysisError
 from .vectors import revolution_fit
 from dualrotor_ros.units import UM_PER_M as UM   # display: m -> µm
+
+if TYPE_CHECKING:
+    from .recording import Recording
 
 
 @dataclass
@@ -49,8 +57,9 @@ class Orbit:
                 'x_um': self.x_um[::step].tolist(), 'y_um': self.y_um[::step].tolist()}
 
 
-def orbit(t, x, y, kp_times=None, order=None, probes=('x', 'y'), rotor='inner',
-          remove_mean=True):
+def orbit(t: ArrayLike, x: ArrayLike, y: ArrayLike, kp_times: ArrayLike | None = None,
+          order: int | None = None, probes: tuple[str, str] = ('x', 'y'), rotor: str = 'inner',
+          remove_mean: bool = True) -> Orbit:
     """Orbit of x, y (m) sampled at t (s); order=n gives the nX-filtered orbit (needs kp)."""
     t, x, y = np.asarray(t, float), np.asarray(x, float), np.asarray(y, float)
     kp = np.empty(0) if kp_times is None else np.asarray(kp_times, float)
@@ -74,7 +83,8 @@ def orbit(t, x, y, kp_times=None, order=None, probes=('x', 'y'), rotor='inner',
                  mx * UM, my * UM)
 
 
-def recording_orbit(rec, pair, rotor='inner', order=None):
+def recording_orbit(rec: Recording, pair: str | tuple[str, str], rotor: str = 'inner',
+                    order: int | None = None) -> Orbit:
     """Orbit of a probe pair ('inner_disk' or (x_name, y_name)) of a Recording."""
     xn, yn = rec.xy_pair(pair) if isinstance(pair, str) else pair
     kp = rec.keyphasor(rotor, minimum=2 if order else 0,

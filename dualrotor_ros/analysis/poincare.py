@@ -18,16 +18,25 @@ K > 0.5 -> C; else QP if the curve test passes, QP* if not.
 whether it is commensurate with the section (a QP torus gives a sharp incommensurate line),
 and the spectral flatness (broadband chaos gives a flat spectrum, lines give ~0).
 """
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
 from dataclasses import dataclass, field
 from fractions import Fraction
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.interpolate import CubicSpline
 from scipy.spatial import cKDTree
 
 from .chaos import zero_one_test
 from .errors import AnalysisError
 from dualrotor_ros.units import UM_PER_M as UM   # display: m -> µm
+
+if TYPE_CHECKING:
+    from .recording import Recording
 
 KINDS = {'P': 'periodic', 'Q': 'quasi-periodic', 'C': 'chaotic'}
 
@@ -51,7 +60,8 @@ def _kind(label):
     return KINDS['Q' if label.startswith('QP') else label[0]]
 
 
-def repeat_period(points, tol_m=2e-9, k_max=30):
+def repeat_period(points: ArrayLike, tol_m: float = 2e-9,
+                  k_max: int = 30) -> tuple[int | None, dict[int, float]]:
     """(smallest k whose returns all repeat within tol_m or None, {k: max return distance})."""
     pts = np.asarray(points, dtype=float)
     dist = {}
@@ -62,7 +72,7 @@ def repeat_period(points, tol_m=2e-9, k_max=30):
     return None, dist
 
 
-def closed_curve_fraction(xy):
+def closed_curve_fraction(xy: ArrayLike) -> float:
     """Fraction of points whose two nearest neighbours lie on opposite sides (cos < -0.5)."""
     xy = np.asarray(xy, dtype=float)
     if len(xy) < 4:
@@ -90,8 +100,9 @@ def _contracting(pts, ratio=0.1, k_max=8):
     return False
 
 
-def classify_motion(points, lyapunov=None, tol_m=2e-9, k_max=30, curve_dofs=(0, 1),
-                    curve_pass=0.6, forced_quasiperiodic=False):
+def classify_motion(points: ArrayLike, lyapunov: float | None = None, tol_m: float = 2e-9,
+                    k_max: int = 30, curve_dofs: tuple[int, int] = (0, 1),
+                    curve_pass: float = 0.6, forced_quasiperiodic: bool = False) -> Classification:
     """Classify Poincaré points (n_points, n_dof) in m, with an optional lambda in 1/s.
 
     forced_quasiperiodic: the forcing itself has frequencies incommensurate with the section
@@ -154,7 +165,7 @@ def _nearest_fraction(nu, max_den):
     return best
 
 
-def section_spectrum(series, max_den=4, line_bins=2):
+def section_spectrum(series: ArrayLike, max_den: int = 4, line_bins: int = 2) -> dict:
     """Spectral evidence of a return series (one value per return, any unit).
 
     Returns a dict: 'rotation' (frequency of the strongest line in cycles per return, 0-0.5),
@@ -216,7 +227,8 @@ class PoincareMap:
                 'points_um': self.points_um.tolist()}
 
 
-def equivalent_period(f_inner_hz, f_outer_hz, max_den=30, rel_tol=1e-4):
+def equivalent_period(f_inner_hz: float, f_outer_hz: float, max_den: int = 30,
+                      rel_tol: float = 1e-4) -> tuple[float, int, int]:
     """(T_eq s, q inner turns, p outer turns) with q T_I = p T_II = T_eq."""
     ratio = f_outer_hz / f_inner_hz
     frac = Fraction(ratio).limit_denominator(max_den)
@@ -230,7 +242,7 @@ def equivalent_period(f_inner_hz, f_outer_hz, max_den=30, rel_tol=1e-4):
     return q / f_inner_hz, q, p
 
 
-def turn_ratio(kp_inner, kp_outer):
+def turn_ratio(kp_inner: ArrayLike, kp_outer: ArrayLike) -> float:
     """Outer turns per inner turn over the inner keyphasor span (exact under speed ramps)."""
     kp_i, kp_o = np.asarray(kp_inner, float), np.asarray(kp_outer, float)
     span = kp_i[[0, -1]].clip(kp_o[0], kp_o[-1])
@@ -241,14 +253,15 @@ def turn_ratio(kp_inner, kp_outer):
     return turns_o / turns_i
 
 
-def sample_at(t, signals, times):
+def sample_at(t: ArrayLike, signals: ArrayLike, times: ArrayLike) -> np.ndarray:
     """Cubic-spline samples of signals (n, n_dof) at times (needs times inside t)."""
     spline = CubicSpline(t, signals, axis=0)
     return spline(times)
 
 
-def poincare_section(t, signals, kp_inner=None, kp_outer=None, at='inner', discard=0,
-                     probes=()):
+def poincare_section(t: ArrayLike, signals: ArrayLike, kp_inner: ArrayLike | None = None,
+                     kp_outer: ArrayLike | None = None, at: str = 'inner', discard: int = 0,
+                     probes: Sequence[str] = ()) -> PoincareMap:
     """Poincaré points of signals (n, n_dof) sampled at t, at a keyphasor or every T_eq.
 
     discard: section points dropped from the start (transient).
@@ -282,7 +295,8 @@ def poincare_section(t, signals, kp_inner=None, kp_outer=None, at='inner', disca
     return PoincareMap(times, pts, tuple(probes), at, q, period)
 
 
-def recording_poincare(rec, probes, at='inner', discard=0):
+def recording_poincare(rec: Recording, probes: Sequence[str], at: str = 'inner',
+                       discard: int = 0) -> PoincareMap:
     need = {'inner': ('inner',), 'outer': ('outer',), 'teq': ('inner', 'outer')}.get(at, ())
     kps = {r: rec.keyphasor(r, minimum=3, why=f'a Poincaré section at {at}') for r in need}
     sig = np.column_stack([rec.probe(p) for p in probes])

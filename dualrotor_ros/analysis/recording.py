@@ -4,6 +4,11 @@ Reads a bag through the project's log reader (``dualrotor_ros.bag.reader``), nev
 Times are in s relative to the recording origin (the first displacement sample of the bag), so
 they stay exact to the ns even when the stamps are wall-clock epochs.
 """
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Iterable, Mapping, Sequence
+
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -222,8 +227,10 @@ def _spans(stamps_ns, widths, fs):
     return spans, gaps
 
 
-def recording_from_messages(messages, probes=None, start=None, end=None, source='',
-                            topic_names=None):
+def recording_from_messages(messages: Iterable[tuple[str, int, object]],
+                            probes: Sequence[str] | None = None, start: float | None = None,
+                            end: float | None = None, source: str = '',
+                            topic_names: Mapping[str, str] | None = None) -> Recording:
     """Build a Recording from ``(topic, log_time_ns, msg)`` tuples (the reader's ``decoded()``).
 
     topic_names maps the contract's relative names (topics.DISPLACEMENT, ...) to the names
@@ -437,7 +444,9 @@ def _type_matches(type_name, rel):
     return type_name.replace('/msg/', '/') == T.TYPES[rel].replace('/msg/', '/')
 
 
-def load_recording(path, probes=None, start=None, end=None, open_bag=None):
+def load_recording(path: str | os.PathLike, probes: Sequence[str] | None = None,
+                   start: float | None = None, end: float | None = None,
+                   open_bag: Callable[[str], object] | None = None) -> Recording:
     """Read ``path`` (bag directory or .mcap) through the project's log reader.
 
     open_bag: callable path -> reader (default ``dualrotor_ros.bag.reader.open_bag``).

@@ -6,13 +6,21 @@ divides by the window's coherent gain, so a sine that falls on a bin reads its t
 use ``window='flattop'`` when lines fall between bins and amplitude accuracy matters more than
 resolution.
 """
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 import scipy.signal as sps
 
 from .errors import AnalysisError
 from dualrotor_ros.units import UM_PER_M as UM   # display: m -> µm
+
+if TYPE_CHECKING:
+    from .recording import Recording
 
 
 # Equivalent noise bandwidth in bins; the frequency resolution a window really delivers.
@@ -120,7 +128,9 @@ def _welch(x, fs, window, nperseg, two_sided):
     return f, p, averages
 
 
-def amplitude_spectrum(x, fs, window='hann', resolution_hz=None, averages=None, probe=''):
+def amplitude_spectrum(x: ArrayLike, fs: float, window: str = 'hann',
+                       resolution_hz: float | None = None, averages: int | None = None,
+                       probe: str = '') -> Spectrum:
     """One-sided amplitude spectrum of ``x`` (m) in µm; DC removed.
 
     resolution_hz fixes the bin spacing (segment length fs/Δf, 50 % overlap, power-averaged);
@@ -137,7 +147,9 @@ def amplitude_spectrum(x, fs, window='hann', resolution_hz=None, averages=None, 
                     nperseg, navg, probe)
 
 
-def full_spectrum(x, y, fs, window='hann', resolution_hz=None, averages=None, probes=()):
+def full_spectrum(x: ArrayLike, y: ArrayLike, fs: float, window: str = 'hann',
+                  resolution_hz: float | None = None, averages: int | None = None,
+                  probes: tuple[str, ...] = ()) -> FullSpectrum:
     """Full spectrum from the complex signal x + jy (m): forward lines at +f, backward at -f.
 
     With x horizontal and y vertical up, both rotors turn from x towards y (about +z), so
@@ -153,10 +165,11 @@ def full_spectrum(x, y, fs, window='hann', resolution_hz=None, averages=None, pr
                         _ENBW_BINS[window] * fs / nperseg, nperseg, navg, tuple(probes))
 
 
-def recording_spectrum(rec, probe, **kw):
+def recording_spectrum(rec: Recording, probe: str, **kw) -> Spectrum:
     return amplitude_spectrum(rec.probe(probe), rec.fs, probe=probe, **kw)
 
 
-def recording_full_spectrum(rec, x_probe, y_probe, **kw):
+def recording_full_spectrum(rec: Recording, x_probe: str, y_probe: str,
+                            **kw) -> FullSpectrum:
     return full_spectrum(rec.probe(x_probe), rec.probe(y_probe), rec.fs,
                          probes=(x_probe, y_probe), **kw)

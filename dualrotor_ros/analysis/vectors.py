@@ -11,14 +11,23 @@ degrees (0-360): the angle the shaft turns from the keyphasor event to the next 
 of the nX signal at that transducer, so it grows opposite to rotation and is 0 when the peak
 is at the keyphasor instant. A_pp is µm peak-to-peak. Written like "90 µm pp ∠220°".
 """
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.interpolate import CubicSpline
 
 from .errors import AnalysisError
 from dualrotor_ros.units import RPM_PER_HZ
 from dualrotor_ros.units import UM_PER_M as UM   # display: m -> µm
+
+if TYPE_CHECKING:
+    from .recording import Recording
 
 
 @dataclass
@@ -74,7 +83,9 @@ def _lag_deg(c):
     return np.mod(-np.degrees(np.angle(c)), 360.0)
 
 
-def revolution_fit(t, x, kp_times, orders=(1,), max_order=None):
+def revolution_fit(t: ArrayLike, x: ArrayLike, kp_times: ArrayLike,
+                   orders: tuple[int, ...] = (1,), max_order: int | None = None,
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Per-revolution least-squares harmonic fit.
 
     x is one signal (n,) or several sampled together (n, p), e.g. every probe of a block:
@@ -129,12 +140,14 @@ def revolution_fit(t, x, kp_times, orders=(1,), max_order=None):
     return kp[:-1], np.diff(kp), coef, fitted
 
 
-def nx_vectors(t, x, kp_times, order=1, probe='', rotor='inner'):
+def nx_vectors(t: ArrayLike, x: ArrayLike, kp_times: ArrayLike, order: int = 1, probe: str = '',
+               rotor: str = 'inner') -> VectorSet:
     """nX vectors per revolution of one probe signal x (m) sampled at times t (s)."""
     return probe_vectors(t, np.asarray(x, float)[:, None], kp_times, order, (probe,), rotor)[0]
 
 
-def probe_vectors(t, x, kp_times, order=1, probes=None, rotor='inner'):
+def probe_vectors(t: ArrayLike, x: ArrayLike, kp_times: ArrayLike, order: int = 1,
+                  probes: Sequence[str] | None = None, rotor: str = 'inner') -> list[VectorSet]:
     """nX vectors of several probes sampled together, x (n, p) in m: a list of p VectorSets,
     each the same as nx_vectors of its column, from one fit per revolution for all."""
     tk, period, coef, _ = revolution_fit(t, x, kp_times, orders=(order,))
@@ -146,12 +159,13 @@ def probe_vectors(t, x, kp_times, order=1, probes=None, rotor='inner'):
             for c, name in zip(np.ascontiguousarray(coef[:, 0, :].T), probes)]
 
 
-def recording_vectors(rec, probe, rotor='inner', order=1):
+def recording_vectors(rec: Recording, probe: str, rotor: str = 'inner',
+                      order: int = 1) -> VectorSet:
     kp = rec.keyphasor(rotor, minimum=2, why=f'{order}X vectors')
     return nx_vectors(rec.time(), rec.probe(probe), kp, order, probe, rotor)
 
 
-def bode_data(vs, bin_rpm=None):
+def bode_data(vs: VectorSet, bin_rpm: float | None = None) -> dict:
     """Bode/polar data: vectors averaged in speed bins (None: one point per revolution).
 
     Returns dict speed_rpm, amplitude_um_pp, phase_lag_deg (unwrapped for Bode plotting in

@@ -1,13 +1,22 @@
 """Cascade (waterfall) of amplitude spectra against speed for run-ups and coast-downs."""
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 import scipy.signal as sps
 
 from .errors import AnalysisError
 from .spectra import _ENBW_BINS, _segment
 from dualrotor_ros.units import UM_PER_M as UM   # display: m -> µm
 from dualrotor_ros.units import rpm_to_hz
+
+if TYPE_CHECKING:
+    from .recording import Recording
 
 
 @dataclass
@@ -49,8 +58,10 @@ class Waterfall:
                 'speed_rpm': self.speed_rpm.tolist(), 'amplitude_um': self.amplitude_um.tolist()}
 
 
-def waterfall(x, fs, speed_rpm_of_t, resolution_hz=None, window='hann', overlap=0.5,
-              t_start=0.0, probe='', rotor='inner', max_segments=200):
+def waterfall(x: ArrayLike, fs: float, speed_rpm_of_t: Callable[[np.ndarray], ArrayLike],
+              resolution_hz: float | None = None, window: str = 'hann', overlap: float = 0.5,
+              t_start: float = 0.0, probe: str = '', rotor: str = 'inner',
+              max_segments: int = 200) -> Waterfall:
     """Cascade of x (m): segments of fs/Δf samples, speed at each centre from speed_rpm_of_t.
 
     Default resolution gives about 40 segments. Amplitudes use the coherent-gain scaling of
@@ -81,7 +92,7 @@ def waterfall(x, fs, speed_rpm_of_t, resolution_hz=None, window='hann', overlap=
                      fs / nperseg, _ENBW_BINS[window] * fs / nperseg, probe, rotor)
 
 
-def recording_waterfall(rec, probe, rotor='inner', **kw):
+def recording_waterfall(rec: Recording, probe: str, rotor: str = 'inner', **kw) -> Waterfall:
     rec.speed_rpm(rotor)              # raises early, saying which topics would give a speed
     return waterfall(rec.probe(probe), rec.fs, lambda t: rec.speed_rpm_at(t, rotor),
                      t_start=rec.t_start, probe=probe, rotor=rotor, **kw)
