@@ -69,13 +69,8 @@ import queue
 import sys
 import threading
 import time
-import warnings
 
-import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
-from rclpy.clock import Clock, ClockType
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -87,11 +82,11 @@ from std_srvs.srv import SetBool, Trigger
 from dualrotor_ros import streams as S
 from dualrotor_ros import topics as T
 from dualrotor_ros.faults import FaultLog
-from dualrotor_ros.model import (PARAMETER_SPECS, ParameterError,
-                                 SimulationDiverged, Simulator, load_parameters)
-from dualrotor_ros.model.parameters import StepSizeWarning
+from dualrotor_ros.model import PARAMETER_SPECS, ParameterError, SimulationDiverged, Simulator
 from dualrotor_ros.model.statics import StaticSolveError
 from dualrotor_ros.nodes.lifecycle import name_native_thread, run_node
+from dualrotor_ros.nodes.rig_diagnostics import RigDiagnostics
+from dualrotor_ros.nodes.rig_parameters import declare_parameters, model_from
 from dualrotor_ros.pacing import Pacer
 from dualrotor_ros.units import RPM_PER_RAD_S
 
@@ -103,72 +98,18 @@ WARN_INTERVAL_S = 5.0    # at most one "cannot keep up" log line per interval
 SUBSCRIBER_POLL_S = 0.05
 
 
-# -- parameters ------------------------------------------------------------------------------
-def model_descriptor(spec):
-    low = '[' if spec.low_inclusive else '('
-    text = f'{spec.description} [{spec.unit}], allowed {low}{spec.low:g}, {spec.high:g}]'
-    if spec.choices:
-        text += ', one of ' + ' or '.join(f'{c:.12g}' for c in spec.choices)
-    if not spec.runtime:
-        text += '; read-only on a running rig (set it at start)'
-    if spec.integer:
-        rng = {'integer_range': [IntegerRange(from_value=int(spec.low), to_value=int(spec.high),
-                                              step=1)]}
-    else:
-        rng = {'floating_point_range': [FloatingPointRange(
-            from_value=float(spec.low), to_value=float(spec.high), step=0.0)]}
-    return ParameterDescriptor(description=text, read_only=not spec.runtime, **rng)
-
-
-def node_descriptor(text, low=None, high=None, read_only=True):
-    rng = {}
-    if low is not None:
-        rng['floating_point_range'] = [FloatingPointRange(from_value=low, to_value=high,
-                                                          step=0.0)]
-    return ParameterDescriptor(description=text, read_only=read_only, **rng)
-
-
 class Rig(Node):
 
     def __init__(self):
         super().__init__('rig')
-        self.scenario = self.declare_parameter('scenario', 'S2', node_descriptor(
-            'model scenario of config/scenarios.yaml the parameters start from')).value
-        base = load_parameters(self.scenario)
-        values = {}
-        for name, spec in PARAMETER_SPECS.items():
-            default = int(base[name]) if spec.integer else float(base[name])
-            values[name] = self.declare_parameter(name, default, model_descriptor(spec)).value
-        rtf = self.declare_parameter('real_time_factor', 1.0, node_descriptor(
-            'sim seconds per wall second; 0 runs as fast as possible', 0.0, 1000.0,
-            read_only=False)).value
-        publish_rate = self.declare_parameter('publish_rate', 50.0, node_descriptor(
-            'displacement blocks per sim second [Hz]; must divide the sample rate',
-            0.1, 10000.0)).value
-        preview_rate = self.declare_parameter('preview_rate', 200.0, node_descriptor(
-            'displacement/preview and joint_states rate [Hz]; must divide the sample rate',
-            0.1, 100000.0)).value
-        self.publish_clock = self.declare_parameter('publish_clock', True, ParameterDescriptor(
-            description='publish /clock after each block (for use_sim_time nodes)')).value
-        self.wait_for_subscribers = self.declare_parameter(
-            'wait_for_subscribers', False, ParameterDescriptor(
-                description='hold at t = 0 until a subscriber to displacement is matched '
-                            '(a recording then starts with the first block)',
-                read_only=True)).value
-
-        # The scenario's set with what the ROS parameters change (as `dualrotor simulate
-        # --set` does): the same set, in the same order, in rig_info.
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter('always', StepSizeWarning)
-            params = base.replace({k: v for k, v in values.items() if v != base[k]})
-            self.sim = Simulator(params)
-        for item in caught:   # one log line, not a Python warning on stderr
-            if issubclass(item.category, StepSizeWarning):
-                self.get_logger().warn(' '.join(str(item.message).split()))
-            else:
-                warnings.warn_explicit(item.message, item.category, item.filename, item.lineno)
+        cfg = declare_parameters(self)
+        self.scenario = cfg.scenario
+        self.publish_clock = cfg.publish_clock
+        self.wait_for_subscribers = cfg.wait_for_subscribers
+        params, self.sim = model_from(cfg, self.get_logger())
+        publish_rate, rtf = cfg.publish_rate, cfg.rtf
         self.builder = S.StreamBuilder(self.sim.probe_names, params['simulation.sample_rate'],
-                                       publish_rate, preview_rate,
+                                       publish_rate, cfg.preview_rate,
                                        self.sim.accelerometer_names)
         if self.builder.block_samples > self.sim.max_block_samples:
             self.sim = Simulator(params, max_block_samples=self.builder.block_samples)
@@ -183,10 +124,25 @@ class Rig(Node):
         self.ramp_rates = [None, None]   # per rotor: rad/s^2 of a ramp request in force
         self.stepper = None
         self.sender = None
-        self.window_model_s = 0.0
+        self.diagnostics = RigDiagnostics(self)   # its window counts from the first block
         self.outbox = queue.Queue(maxsize=OUTBOX_BLOCKS)   # (Block copy, publish /clock)
         self.first_block = self.advance()
+        self.create_streams(publish_rate)
+        self.fault_log = FaultLog(params, self.scenario)
+        self.create_inputs()
+        self.reset_counters()
+        self.add_on_set_parameters_callback(self.on_set_parameters)
+        self.publish_info()
+        self.publish_faults()
+        w = self.sim.speeds * RPM_PER_RAD_S
+        self.get_logger().info(
+            f'scenario {self.scenario}: {self.builder.sample_rate:g} Hz, '
+            f'{self.builder.block_samples} samples per block, probes '
+            f'{", ".join(self.sim.probe_names)}; speeds {w[0]:.0f}/{w[1]:.0f} r/min; '
+            f'real-time factor {rtf:g}' + (' (as fast as possible)' if not rtf else ''))
 
+    def create_streams(self, publish_rate):
+        """The publishers: the sample streams, keyphasors and /clock; rig_info and faults."""
         events = QoSProfile(depth=100)   # several per block: keep a burst for a slow reader
         # A reliable keep-last writer drops its oldest unacknowledged sample when the history is
         # full: 2 s of blocks lets a reader (the recorder) stall that long without a gap.
@@ -212,14 +168,13 @@ class Rig(Node):
             self.publishers_by_topic[T.KEYPHASOR[rotor]] = self.create_publisher(
                 TimeReference, T.KEYPHASOR[rotor], events, event_callbacks=quiet)
         self.pub_displacement = self.publishers_by_topic[T.DISPLACEMENT]
-        self.pub_diagnostics = self.create_publisher(DiagnosticArray, T.DIAGNOSTICS,
-                                                     QoSProfile(depth=10))
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                              reliability=ReliabilityPolicy.RELIABLE)
         self.pub_info = self.create_publisher(String, T.RIG_INFO, latched)
         self.pub_faults = self.create_publisher(String, T.FAULTS, latched)
-        self.fault_log = FaultLog(params, self.scenario)
 
+    def create_inputs(self):
+        """Speed setpoints and ramps per rotor, ~/reset and ~/pause."""
         for rotor in T.ROTORS:
             self.create_subscription(Float64, T.SPEED_SETPOINT[rotor],
                                      lambda msg, r=rotor: self.on_setpoint(r, msg), 10)
@@ -227,18 +182,6 @@ class Rig(Node):
                                      lambda msg, r=rotor: self.on_ramp(r, msg), 10)
         self.create_service(Trigger, '~/reset', self.on_reset)
         self.create_service(SetBool, '~/pause', self.on_pause)
-        steady = Clock(clock_type=ClockType.STEADY_TIME)   # wall time, whatever use_sim_time
-        self.create_timer(1.0, self.publish_diagnostics, clock=steady)
-        self.reset_counters()
-        self.add_on_set_parameters_callback(self.on_set_parameters)
-        self.publish_info()
-        self.publish_faults()
-        w = self.sim.speeds * RPM_PER_RAD_S
-        self.get_logger().info(
-            f'scenario {self.scenario}: {self.builder.sample_rate:g} Hz, '
-            f'{self.builder.block_samples} samples per block, probes '
-            f'{", ".join(self.sim.probe_names)}; speeds {w[0]:.0f}/{w[1]:.0f} r/min; '
-            f'real-time factor {rtf:g}' + (' (as fast as possible)' if not rtf else ''))
 
     @property
     def rtf(self):
@@ -270,18 +213,8 @@ class Rig(Node):
     # -- stepping (its own thread) ---------------------------------------------------------
     def reset_counters(self):
         self.pacer.reset_counters()
-        self.window_slips = 0
-        self.open_window(self.sim.sample_index)
-        self.peak_load = np.zeros(4)
+        self.diagnostics.reset(self.sim.sample_index)
         self.last_warning = -math.inf
-
-    def open_window(self, sample=None, now=None):
-        """Start the diagnostics window (achieved rate, model_time_share) now; from `sample`
-        too if given, else the window keeps counting samples from where it did."""
-        self.window_wall = time.monotonic() if now is None else now
-        self.window_model_s = 0.0   # wall seconds in Simulator.advance since then
-        if sample is not None:
-            self.window_sample = sample
 
     def hold_for_subscribers(self):
         self.get_logger().info(f'wait_for_subscribers: holding at t = 0 until a subscriber to '
@@ -311,7 +244,7 @@ class Rig(Node):
                     block, self.first_block = self.first_block, None
                     self.publish_block(block if block is not None else self.advance())
                     self.pacer.anchor(self.sim.sample_index)
-                    self.open_window()
+                    self.diagnostics.open_window()
                     wait = 0.0
                 else:
                     decision = self.pacer.next(self.sim.sample_index)
@@ -349,7 +282,7 @@ class Rig(Node):
         try:
             t0 = time.perf_counter()
             block = self.sim.advance(self.builder.block_samples)
-            self.window_model_s += time.perf_counter() - t0
+            self.diagnostics.model_s += time.perf_counter() - t0
             return block
         except SimulationDiverged as exc:
             self.diverged = exc
@@ -361,7 +294,7 @@ class Rig(Node):
         advance) for the publishing thread; waits while the outbox is full."""
         if block is None:
             return
-        np.maximum(self.peak_load, block.contact_load.max(axis=0), out=self.peak_load)
+        self.diagnostics.add_block(block)
         self.outbox.put((block.detached(), self.publish_clock))
 
     def send_loop(self):
@@ -476,7 +409,7 @@ class Rig(Node):
                 # Resume from the same sample: no catch-up burst, no gap.
                 if self.pacer.anchored:
                     self.pacer.anchor(self.sim.sample_index)
-                self.open_window()
+                self.diagnostics.open_window()
             self.paused = bool(request.data)
             t = self.sim.time
         self.wake.set()
@@ -505,7 +438,7 @@ class Rig(Node):
                     self.publish_clock = p.value
             if rtf is not None and rtf != self.rtf:
                 self.pacer.set_rate(float(rtf), self.sim.sample_index)
-                self.open_window(self.sim.sample_index)
+                self.diagnostics.open_window(self.sim.sample_index)
         self.wake.set()
         if model:
             self.publish_info()
@@ -526,66 +459,10 @@ class Rig(Node):
             text = self.fault_log.text()
         self.pub_faults.publish(S.string_message(text))
 
-    def publish_diagnostics(self):
-        with self.control():
-            pacer = self.pacer
-            now = time.monotonic()
-            running = not self.paused and self.diverged is None
-            behind = pacer.behind_s(self.sim.sample_index, now) if running else 0.0
-            sim_s = (self.sim.sample_index - self.window_sample) / self.builder.sample_rate
-            achieved = sim_s / (now - self.window_wall) if now > self.window_wall else 0.0
-            # Flat out this is how close the rig runs to the kernel's own ceiling (1); at real
-            # time, the model's share of the wall clock.
-            model_share = (self.window_model_s / (now - self.window_wall)
-                           if now > self.window_wall else 0.0)
-            self.open_window(self.sim.sample_index, now)
-            speeds, setpoints = self.sim.speeds, self.sim.setpoints
-            peak, self.peak_load = self.peak_load, np.zeros(4)
-            window_slips, self.window_slips = self.window_slips, pacer.slips
-            if self.diverged is not None:
-                level, message = DiagnosticStatus.ERROR, f'diverged: {self.diverged}; call ~/reset'
-            elif self.paused:
-                level, message = DiagnosticStatus.OK, 'paused'
-            elif pacer.slips > window_slips or (
-                    self.rtf > 0 and behind > self.builder.block_samples /
-                    self.builder.sample_rate):
-                level, message = DiagnosticStatus.WARN, (
-                    f'cannot keep up with real-time factor {self.rtf:g}: {behind:.3f} s '
-                    f'behind, {pacer.slipped_s:.3f} s slipped so far')
-            else:
-                level, message = DiagnosticStatus.OK, 'running'
-            values = {
-                'model': 'diverged' if self.diverged is not None else 'ok',
-                'paused': str(self.paused).lower(),
-                'wall_time_s': f'{now:.6f}',
-                'sim_time_s': f'{self.sim.time:.6f}',
-                'real_time_factor_target': f'{self.rtf:g}',
-                'real_time_factor_achieved': f'{achieved:.4f}',
-                'lag_s': f'{behind:.6f}',
-                'slipped_s': f'{pacer.slipped_s:.6f}',
-                'slips': str(pacer.slips),
-                'late_blocks': str(pacer.late_blocks),
-                'model_time_share': f'{model_share:.4f}',
-            }
-            for i, load in enumerate(peak):
-                values[f'bearing_{i + 1}_peak_contact_load_N'] = f'{load:.6g}'
-            for r, rotor in enumerate(T.ROTORS):
-                values[f'{rotor}_speed_rad_s'] = f'{speeds[r]:.6f}'
-                values[f'{rotor}_speed_rpm'] = f'{speeds[r] * RPM_PER_RAD_S:.3f}'
-                values[f'{rotor}_setpoint_rad_s'] = f'{setpoints[r]:.6f}'
-                values[f'{rotor}_acceleration_rad_s2'] = f'{self.sim.drive[r, 2]:.6g}'
-            stamp_ns = self.sim.sample_index * self.builder.sample_period_ns
-        status = DiagnosticStatus(level=level, name=self.get_fully_qualified_name(),
-                                  message=message, hardware_id='dualrotor_rig',
-                                  values=[KeyValue(key=k, value=v) for k, v in values.items()])
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
-        self.pub_diagnostics.publish(msg)
-
 
 def start(node, stop):
-    # Move everything loaded so far (numba, numpy, rclpy: ~10^5 objects) out of the collector's
-    # reach: a full collection over them stalled the stream for a few hundred ms.
+    # Everything loaded so far out of the collector's reach: a full collection over it stalls
+    # the stream.
     gc.collect()
     gc.freeze()
     node.start(stop)
