@@ -1,5 +1,4 @@
-"""The reproduction end to end (``reproduce``) and its command line (``main``).
-"""
+"""The reproduction end to end (``reproduce``) and its command line (``main``)."""
 import argparse
 import os
 import sys

@@ -1,5 +1,4 @@
-"""REPORT.md from the results of a reproduction: verdict table, evidence, rules and provenance.
-"""
+"""REPORT.md from the results of a reproduction: verdict table, evidence, rules, provenance."""
 import os
 import subprocess
 import time

@@ -1,5 +1,5 @@
-"""``dualrotor sweep`` arguments: the parser and the spec they give (one-line errors on bad input).
-"""
+"""``dualrotor sweep`` arguments: the parser and the spec they give (a one-line error on bad
+input)."""
 import argparse
 import math
 from dataclasses import replace

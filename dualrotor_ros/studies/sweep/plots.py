@@ -1,5 +1,4 @@
-"""Figures of a sweep: bifurcation diagram, resonance curves, 2-D class map.
-"""
+"""Figures of a sweep: bifurcation diagram, resonance curves, 2-D class map."""
 import numpy as np
 
 from .spec import SPEED_PARAMETERS, START_NAMES, row_key
