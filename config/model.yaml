@@ -1,7 +1,7 @@
 # Default parameter set of the dual-rotor model: docs/model.md §6 (SI units throughout).
 # Tags: [P] stated by the paper's surviving text, [S] cross-checked against another source,
 # [C] chosen for the reconstruction, [D] derived. Units and allowed ranges of every key are in
-# dualrotor_ros/model/parameters.py (PARAMETER_SPECS), which refuses anything unknown or out of range.
+# dualrotor_ros/model/specs.py (PARAMETER_SPECS), which refuses anything unknown or out of range.
 # Scenario overlays (S0, S1, S2, S3-I, S3-O, paper_fit) are in scenarios.yaml.
 
 rotor_inner:                 # rotor I (inner, LP): solid shaft d30 x 0.8 m + disk d250 x 25 mm [C]

@@ -1,7 +1,7 @@
 # Parameters of the live rig node:  rig --ros-args --params-file config/rig.yaml
 # `/**` matches the node under any name or namespace. Write floats with a decimal point (ROS
 # parameters are typed). Model parameters use their dotted names (bearing_3.clearance, ...) and
-# override the scenario's values; see `dualrotor_ros/model/parameters.py` for units and ranges.
+# override the scenario's values; see `dualrotor_ros/model/specs.py` for units and ranges.
 /**:
   ros__parameters:
     scenario: S2               # config/scenarios.yaml: S0, S1, S2, S3-I, S3-O, paper_fit

@@ -30,5 +30,9 @@ def test_reference_tables_are_package_data_read_without_the_source_tree():
     assert reproduce.critical_reference()[('default', 'inner')][0] == 4644
     assert set(reproduce.claim_texts()) == {'a', 'f', 'b', 'c', 'd3', 'd4', 'r', 'e17', 'e18'}
     assert len(reproduce.paper_fit_reference()) > 100
-    src = open(reproduce.__file__).read()
-    assert '__file__' not in src.replace("'__file__'", '')    # no output path from the source
+    import glob
+    import os
+    sources = glob.glob(os.path.join(os.path.dirname(reproduce.__file__), '*.py'))
+    assert len(sources) > 1                                    # the whole package is read
+    for path in sources:                                       # no output path from the source
+        assert '__file__' not in open(path).read().replace("'__file__'", ''), path
