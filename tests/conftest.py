@@ -12,10 +12,16 @@
 import ast
 import functools
 import os
+import signal
 
 import pytest
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+# A suite started in the background of a shell without job control (`cmd &`, some CI runners)
+# inherits SIGINT ignored, and so would every node the tests start and then stop with SIGINT.
+# A Python handler here is reset to the default action in each child at exec.
+if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 TESTS_DIR = os.path.dirname(os.path.abspath(__file__))
 ROS_PACKAGES = {'rclpy', 'rosidl_runtime_py', 'rosidl_parser', 'rosbag2_py', 'launch',
