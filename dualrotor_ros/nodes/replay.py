@@ -20,6 +20,7 @@ import time
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.duration import Duration
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rcl_interfaces.msg import ParameterDescriptor
 from rosgraph_msgs.msg import Clock
@@ -33,6 +34,7 @@ from dualrotor_ros.nodes.lifecycle import run_node
 from dualrotor_ros.nodes.node_help import plain_arguments
 
 QUEUE_DEPTH = 1000
+ACK_WAIT_S = 30.0    # at most, for the last reliable samples to be acknowledged
 SUBSCRIBER_WAIT_S = 10.0
 
 
@@ -141,6 +143,18 @@ class Replay(Node):
         self.stop = stop
         self.play()
         self.completed = not stop.is_set()
+        if self.completed:
+            self.await_acknowledgements()
+
+    def await_acknowledgements(self):
+        """Before the node goes, let reliable subscribers take what was sent: destroying a
+        writer drops the samples a slow reader has not acknowledged yet (a burst of a bag's
+        messages at one log time on a loaded host). Bounded, and a signal ends it."""
+        deadline = time.monotonic() + ACK_WAIT_S
+        for pub in self.publishers_by_topic.values():
+            while not self.stop.is_set() and time.monotonic() < deadline:
+                if pub.wait_for_all_acked(Duration(seconds=0.2)):
+                    break
 
     def close(self):
         self.get_logger().info(f'replayed {self.published} messages'
