@@ -87,6 +87,17 @@ def connect_client(log_path, proc):
     return client
 
 
+def wait_for_line(path, text, proc, timeout=EXIT_TIMEOUT_S):
+    """Seconds from now until the process's log holds ``text`` (it must, within timeout)."""
+    start = time.monotonic()
+    while time.monotonic() - start < timeout and proc.poll() is None:
+        with open(path) as f:
+            if text in f.read():
+                return time.monotonic() - start
+        time.sleep(0.05)
+    raise AssertionError(f'no {text!r} in the log within {timeout:g} s')
+
+
 def check_bag(path, log):
     """The recorder's bag: complete and contiguous; None if it never began one."""
     if not os.path.exists(path):
@@ -128,6 +139,7 @@ def cycle_node(node, imports, work, rng, failures, bags, phases):
         delay = rng.uniform(0.0, span)
         signum = rng.choice(SIGNALS)
         log = tempfile.NamedTemporaryFile('w+', suffix=f'.{node}.log', delete=False)
+        started = time.monotonic()
         proc = subprocess.Popen(argv, env=ros_env(domain), cwd=REPO, stdout=log,
                                 stderr=subprocess.STDOUT, text=True)
         client = None
@@ -136,7 +148,19 @@ def cycle_node(node, imports, work, rng, failures, bags, phases):
             t = threading.Thread(target=lambda: holder.append(connect_client(log.name, proc)),
                                  daemon=True)
             t.start()
-        time.sleep(delay)
+        if node == 'recorder' and cycle % 3 == 0:
+            # A third of the recorder's stops come while its bag is being written, however
+            # slow the host: from 0.5-2 s after it says it records.
+            try:
+                delay = wait_for_line(log.name, 'recording to', proc) + rng.uniform(0.5, 2.0)
+            except AssertionError as exc:
+                proc.kill()
+                proc.wait()
+                failures.append(f'{node} #{cycle}: {exc}')
+                continue
+            time.sleep(max(0.0, delay - (time.monotonic() - started)))
+        else:
+            time.sleep(delay)
         proc.send_signal(signum)
         try:
             code = proc.wait(timeout=EXIT_TIMEOUT_S)
@@ -220,8 +244,9 @@ def test_every_node_stops_cleanly_at_any_moment(world):
     late = [up for _, _, up in phases]
     assert 10 <= sum(late) <= len(late) - 10, (imports, phases)
     written = [b for b in bags if b is not None]
-    # Some stops came while a bag was being written, with blocks in it.
-    assert sum(1 for n in written if n > 0) >= 5, written
+    # Stops came while a bag was being written, with blocks in it (a third of the recorder's
+    # cycles wait for that).
+    assert sum(1 for n in written if n > 0) >= CYCLES // 3, written
     assert rig.proc.poll() is None, rig.output()
     code, log = rig.stop()
     assert code == 0 and 'Traceback' not in log, log
