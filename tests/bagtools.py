@@ -11,7 +11,8 @@ the counts it published to the summary file.
     python tests/bagtools.py subscribe --expect N --summary out.json [--clock]
 
 subscribes (reliable) to both topics (and /clock, with use_sim_time), prints `ready` once its
-subscriptions exist, and writes every received message as [topic, sequence, receive time ns],
+subscriptions exist, and writes every received message as [topic, sequence, receive time ns,
+source timestamp ns],
 the /clock values and node clock readings to the summary file after N messages (or when
 nothing arrived for 3 s, or after 60 s).
 """
@@ -145,12 +146,16 @@ def subscribe(expect, summary_path, clock):
         Parameter('use_sim_time', value=bool(clock))])
     received, clocks, node_clock = [], [], []
 
-    def on_block(msg):
-        received.append(['/displacement', block_sequence(msg.data), time.monotonic_ns()])
+    # [topic, sequence, receive time, the writer's source timestamp]: the last says in which
+    # order the replay published, whatever order this process's executor took them in.
+    def on_block(msg, info):
+        received.append(['/displacement', block_sequence(msg.data), time.monotonic_ns(),
+                         info['source_timestamp']])
         node_clock.append(node.get_clock().now().nanoseconds)
 
-    def on_keyphasor(msg):
-        received.append(['/inner/keyphasor', msg.time_ref.sec, time.monotonic_ns()])
+    def on_keyphasor(msg, info):
+        received.append(['/inner/keyphasor', msg.time_ref.sec, time.monotonic_ns(),
+                         info['source_timestamp']])
 
     node.create_subscription(PointCloud2, '/displacement', on_block, 1000)
     node.create_subscription(TimeReference, '/inner/keyphasor', on_keyphasor, 1000)

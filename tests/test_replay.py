@@ -1,5 +1,5 @@
 """replay in its own process into a subscriber in another: same messages, same order (per topic
-exactly, across topics with a bounded number displaced), original timing at rate 1 (within a
+exactly, across topics exactly in publication order), original timing at rate 1 (within a
 few ms), /clock follows; rate and start offset; --loop plays the bag again; --topics selects."""
 import bisect
 import json
@@ -64,22 +64,16 @@ def displaced(received, expected):
     return len(received) - len(tails)
 
 
-# A message is taken before an earlier one only if it was delivered more than the 10 ms bag
-# spacing late; assert_on_schedule lets 10 % of deliveries be later than 15 ms, so at most 10 %
-# may be displaced. A replay that merged the topics wrongly (all of one, then the other; pairs
-# swapped) displaces 50 %.
-DISPLACED_FRACTION = 0.10
-
-
 def assert_same_messages(received, expected):
-    """Every message once, in order on each topic; across topics at most DISPLACED_FRACTION of
-    the messages out of bag order (the subscriber's executor may take two messages that
-    arrived together in either order: not the replay's doing)."""
+    """Every message once, in order on each topic as received, and published in bag order
+    across topics: ordered by the writers' source timestamps, no message is displaced (the
+    receiving executor may take two messages that arrived together in either order, which is
+    not the replay's doing and is not what this checks)."""
     for topic in ('/displacement', '/inner/keyphasor'):
         assert [r[1] for r in received if r[0] == topic] == \
             [e[1] for e in expected if e[0] == topic], topic
-    assert displaced(received, expected) <= DISPLACED_FRACTION * len(expected), \
-        [r[:2] for r in received]
+    published = sorted(received, key=lambda r: r[3])
+    assert displaced(published, expected) == 0, [r[:2] for r in published]
 
 
 def test_the_displaced_count_sees_a_wrong_merge():
@@ -164,7 +158,15 @@ def test_replay_loop_plays_the_bag_again_until_stopped(tmp_path):
     assert 'Traceback' not in stderr and '(stopped)' in stderr
     received = json.loads(summary.read_text())['received']
     assert len(received) >= 4 * BLOCKS
-    first, second = received[:2 * BLOCKS], received[2 * BLOCKS:4 * BLOCKS]
+    # Each topic's pass is its own run of BLOCKS messages: the first pass's last keyphasor may
+    # arrive after the second pass's first block (the same reordering assert_same_messages
+    # bounds within a pass), so the passes are not a cut of the arrival list at a count.
+    passes, seen = ([], [], []), {}
+    for r in received:
+        n = seen.get(r[0], 0)
+        seen[r[0]] = n + 1
+        passes[min(n // BLOCKS, 2)].append(r)
+    first, second = passes[0], passes[1]
     assert_same_messages(first, expected_messages())
     assert_same_messages(second, expected_messages())
     # the second pass starts right after the first one's last message (1.99 s into the bag);
