@@ -37,7 +37,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 sys.path.insert(0, os.path.join(REPO, 'tests'))
 
-from bagtools import ros_env, script  # noqa: E402
+from bagtools import ros_env, script, stop_process  # noqa: E402
 from test_foxglove_support import STORE, URL, Client  # noqa: E402
 from dualrotor_ros.bag.info import validate_bag  # noqa: E402
 from dualrotor_ros.bag.reader import open_bag  # noqa: E402
@@ -79,15 +79,9 @@ class Process:
             pass
 
     def stop(self, timeout=60.0):
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
-            try:
-                self.proc.wait(timeout=timeout)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
+        code = stop_process(self.proc, timeout)
         self.log.close()
-        return self.proc.returncode
+        return code
 
 
 class StampClient(Client):

@@ -19,6 +19,7 @@ nothing arrived for 3 s, or after 60 s).
 import argparse
 import json
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -45,6 +46,18 @@ def ros_env(domain_id, **extra):
                PYTHONUNBUFFERED='1')
     env.update({k: str(v) for k, v in extra.items()})
     return env
+
+
+def stop_process(proc, timeout):
+    """SIGINT, then wait up to timeout for a clean exit (killed after it); the exit code."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    return proc.returncode
 
 
 def script(name):

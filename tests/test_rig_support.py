@@ -1,7 +1,6 @@
 """Helpers for the rig tests (no tests here): the rig as a subprocess running the `rig` console
 script, and an in-process probe node on the same ROS_DOMAIN_ID that records what arrives, calls
 the rig's services and sets its parameters."""
-import signal
 import subprocess
 import tempfile
 import threading
@@ -20,7 +19,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState, PointCloud2, TimeReference
 from std_msgs.msg import Float64, Float64MultiArray, String
 
-from bagtools import REPO, ros_env, script
+from bagtools import REPO, ros_env, script, stop_process
 from dualrotor_ros import topics as T
 
 STARTUP_TIMEOUT_S = 120.0   # a wide margin over the measured start (s, docs/performance.md)
@@ -44,14 +43,7 @@ class RigProcess:
 
     def stop(self, timeout=30.0):
         """SIGINT, wait for a clean exit; returns (exit code, log)."""
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
-            try:
-                self.proc.wait(timeout=timeout)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
-        return self.proc.returncode, self.output()
+        return stop_process(self.proc, timeout), self.output()
 
 
 class ClockWatch:
