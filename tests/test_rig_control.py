@@ -45,16 +45,17 @@ def live():
         rig.stop()
 
 
-def settled_peak_to_peak(probe, probe_index=0, blocks=50, rel=0.05, windows=15):
+def settled_peak_to_peak(probe, probe_index=0, blocks=50, rel=0.05, windows=30):
     """Peak-to-peak of windows of `blocks` blocks (1 s of sim time), recorded one after the
-    other until two in a row agree to `rel`: the last one, once a transient has died out."""
-    previous = None
+    other until the last three lie within `rel` of each other: a plateau, once a transient has
+    died out (two in a row could agree while the response still creeps a few % a second)."""
+    pps = []
     for _ in range(windows):
-        pp = peak_to_peak(probe.record_blocks(blocks, timeout=30.0), probe_index)
-        if previous is not None and abs(pp / previous - 1) < rel:
-            return pp
-        previous = pp
-    raise AssertionError(f'the response did not settle in {windows} windows (last {pp})')
+        pps.append(peak_to_peak(probe.record_blocks(blocks, timeout=30.0), probe_index))
+        last = pps[-3:]
+        if len(last) == 3 and max(last) < (1 + rel) * min(last):
+            return last[-1]
+    raise AssertionError(f'the response did not settle in {windows} windows ({pps})')
 
 
 def slope(t, w, low, high):
@@ -194,9 +195,12 @@ def test_clearance_change_on_the_running_rig_changes_the_response(live):
     assert result.successful, result.reason
     try:
         after = settled_peak_to_peak(probe)
-        # The model from a steady orbit gives 1.56-1.68x (264-285 um against 165-169 um);
-        # unchanged windows differ by a few %: 1.3x tells a change from none.
-        assert after > 1.3 * before, (before, after)
+        # At 50 um bearing 3 has coexisting steady orbits, and the phase of the orbit at the
+        # change (the host's timing) picks one: 1.24x, 1.34x or 1.71x of `before` (the model
+        # offline, the change at ten phases). A settled window is within 5 % of its
+        # neighbours (settled_peak_to_peak), so 1.15x, three times that, tells a change from
+        # none on every one of them.
+        assert after > 1.15 * before, (before, after)
         assert probe.rig_info()['parameters']['bearing_3.clearance'] == 50e-6
     finally:
         assert probe.set_parameters(bearing_3__clearance=1e-6)[0].successful
