@@ -286,6 +286,7 @@ def timed_rig_diagnostics(received):
 
 
 BLOCK_S = 0.02   # sim seconds per block at the default 10 kHz / 200 samples
+MAX_REPORT_LATENCY_S = 5.0   # from the rig's stamp to this process: generous for a starved host
 
 
 def assert_pacing_account(received, rtf, block_s=BLOCK_S):
@@ -294,7 +295,7 @@ def assert_pacing_account(received, rtf, block_s=BLOCK_S):
 
     * between any two reports, rtf x wall time = sim time stepped + sim time slipped + the
       change in how far it is behind its schedule, to within one block; the wall time is the
-      rig's clock, which must run at the rate of this process's (arrival times, 2 %);
+      machine's monotonic clock (each report arrives after the instant it states);
     * the slip count grows exactly when the slipped time does, and a report says 'cannot keep
       up' exactly when it slipped since the last one or is more than a block behind.
 
@@ -317,9 +318,11 @@ def assert_pacing_account(received, rtf, block_s=BLOCK_S):
         assert (b[5] > a[5]) == (d_slip > 0), (a[5], b[5], d_slip)
         warned = b[6].level == DiagnosticStatus.WARN and 'cannot keep up' in b[6].message
         assert warned == (b[5] > a[5] or b[4] > block_s), (b[6].message, b[4], a[5], b[5])
-    arrival = np.array([r[0] for r in rows])
-    wall = np.array([r[1] for r in rows])
-    pace = np.polyfit(wall - wall[0], arrival - arrival[0], 1)[0]
-    assert abs(pace - 1.0) < 0.02, f'the rig clock runs at {pace:.4f} of ours'
+    # The rig's wall time is this machine's monotonic clock, the one the arrivals are read on:
+    # each report arrives after the instant it states, and not seconds later. (A fit of the
+    # two clocks' rates over a few reports measured the delivery jitter of a loaded host.)
+    latency = np.array([r[0] - r[1] for r in rows])
+    assert np.all(latency > -1e-3), f'reports arrived before their wall time: {latency}'
+    assert np.all(latency < MAX_REPORT_LATENCY_S), f'reports {latency} s late'
     first, last = rows[0], rows[-1]
     return last[2] - first[2], last[3] - first[3], last[1] - first[1]
