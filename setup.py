@@ -52,7 +52,7 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'dualrotor = dualrotor_ros.cli:main',
+            'dualrotor = dualrotor_ros.tools.cli:main',
             'rig = dualrotor_ros.nodes.rig:main',
             'recorder = dualrotor_ros.nodes.recorder:main',
             'replay = dualrotor_ros.nodes.replay:main',

@@ -31,7 +31,7 @@ import numpy as np
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, REPO)
 
-from dualrotor_ros.cliargs import int_in_range  # noqa: E402
+from dualrotor_ros.tools.cliargs import int_in_range  # noqa: E402
 from dualrotor_ros.model.parameters import (  # noqa: E402
     ParameterError, load_parameters, scenario_names)
 from dualrotor_ros.model.simulator import Simulator  # noqa: E402

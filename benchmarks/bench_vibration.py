@@ -40,7 +40,7 @@ def main():
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import JointState
-    from dualrotor_ros import topics as T
+    from dualrotor_ros.contract import topics as T
 
     rig = RigProcess(DOMAIN_ID)
     env = ros_env(DOMAIN_ID)

@@ -32,7 +32,7 @@ VENV = os.environ.get('DUALROTOR_VENV') or os.path.join(REPO, '.venv')
 VENV_BIN = os.path.join(VENV, 'bin')
 sys.path.insert(0, REPO)
 
-from dualrotor_ros.topics import DISPLACEMENT, KEYPHASOR, PointCloudLayout  # noqa: E402
+from dualrotor_ros.contract.topics import DISPLACEMENT, KEYPHASOR, PointCloudLayout  # noqa: E402
 
 PROBES = PointCloudLayout(tuple(f'{axis}_{plane}' for plane in range(5) for axis in 'xy'))
 SAMPLES_PER_BLOCK = 200

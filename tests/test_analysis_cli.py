@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import yaml
 
-from dualrotor_ros import topics as T
+from dualrotor_ros.contract import topics as T
 from dualrotor_ros.analysis.cli import main
 from support.synthetic import write_synthetic_bag
 
@@ -67,7 +67,7 @@ def test_analyze_bad_inputs_exit_2(tmp_path, capsys):
 
 
 def test_top_level_dispatch(steady_bag, tmp_path):
-    from dualrotor_ros.cli import main as top
+    from dualrotor_ros.tools.cli import main as top
     assert top(['analyze', str(steady_bag), '--what', 'spectrum', '--probe', 'outer_rotor_x',
                 '--out', str(tmp_path / 'x')]) == 0
 
@@ -103,7 +103,7 @@ def write_fault_bag(path, t0_s=40.0, duration=6.0, fs=10_000.0, block=200, step_
     ground truth of the defect and the unbalance step on the faults topic."""
     from dualrotor_ros.bag import cdr
     from dualrotor_ros.bag.writer import BagWriter
-    from dualrotor_ros.faults import FaultLog
+    from dualrotor_ros.model.faults import FaultLog
     from dualrotor_ros.model import load_parameters
 
     f_i, f_o = 50.0, 60.0

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from dualrotor_ros import topics as T
+from dualrotor_ros.contract import topics as T
 from dualrotor_ros.analysis import AnalysisError, load_recording, recording_vectors
 from support.synthetic import write_synthetic_bag
 

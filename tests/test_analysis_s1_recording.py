@@ -14,7 +14,7 @@ from dualrotor_ros.analysis import amplitude_spectrum, load_recording
 @pytest.fixture(scope='module')
 def s1_bag(tmp_path_factory):
     out = tmp_path_factory.mktemp('s1') / 'bag'
-    subprocess.run([sys.executable, '-m', 'dualrotor_ros.cli', 'simulate', '--scenario', 'S1',
+    subprocess.run([sys.executable, '-m', 'dualrotor_ros', 'simulate', '--scenario', 'S1',
                     '--duration', '15', '--set', 'simulation.sample_rate=1000', '--out', str(out),
                     '--quiet'], check=True, timeout=300, capture_output=True)
     return out

@@ -74,7 +74,7 @@ def run(argv, domain_id=DOMAIN_ID, timeout=30):
 @pytest.mark.parametrize('kind', sorted(PROBLEMS))
 def test_bag_info_fails_cleanly(kind, good_file, tmp_path):
     path = make_bad(kind, good_file, tmp_path)
-    result = run([sys.executable, '-m', 'dualrotor_ros.cli', 'bag', 'info', str(path)])
+    result = run([sys.executable, '-m', 'dualrotor_ros', 'bag', 'info', str(path)])
     assert result.returncode == 1, result
     assert 'Traceback' not in result.stderr
     assert str(path.name) in result.stderr and PROBLEMS[kind] in result.stderr.lower(), \
@@ -92,7 +92,7 @@ def test_replay_fails_cleanly(kind, good_file, tmp_path):
 
 
 def test_good_file_is_valid_for_info(good_file):
-    result = run([sys.executable, '-m', 'dualrotor_ros.cli', 'bag', 'info', good_file])
+    result = run([sys.executable, '-m', 'dualrotor_ros', 'bag', 'info', good_file])
     assert result.returncode == 0, result.stderr
     assert 'Valid: CRCs, chunk index and statistics' in result.stdout
 
@@ -111,7 +111,7 @@ def test_recover_with_nothing_to_recover_is_an_error(kind, good_file, tmp_path):
     else:
         path = make_bad(kind, good_file, tmp_path)
     out = tmp_path / 'recovered'
-    result = run([sys.executable, '-m', 'dualrotor_ros.cli', 'bag', 'recover', str(path),
+    result = run([sys.executable, '-m', 'dualrotor_ros', 'bag', 'recover', str(path),
                   '--out', str(out)])
     assert result.returncode == 1, result
     _one_line_error(result, 'recover')
@@ -124,7 +124,7 @@ def test_recover_with_nothing_to_recover_is_an_error(kind, good_file, tmp_path):
 def test_recover_into_unwritable_output(good_file, tmp_path):
     blocker = tmp_path / 'file'
     blocker.write_text('x')
-    result = run([sys.executable, '-m', 'dualrotor_ros.cli', 'bag', 'recover', good_file,
+    result = run([sys.executable, '-m', 'dualrotor_ros', 'bag', 'recover', good_file,
                   '--out', str(blocker / 'out')])
     assert result.returncode == 1
     _one_line_error(result, 'recover')
@@ -134,6 +134,6 @@ def test_recover_into_unwritable_output(good_file, tmp_path):
 @pytest.mark.parametrize('args', [['info'], ['recover'], ['info', 'x', '--bogus'],
                                   ['recover', 'x', '--compression', 'bz2'], ['frobnicate']])
 def test_bad_arguments_one_line(args):
-    result = run([sys.executable, '-m', 'dualrotor_ros.cli', 'bag', *args])
+    result = run([sys.executable, '-m', 'dualrotor_ros', 'bag', *args])
     assert result.returncode == 2
     assert 'Traceback' not in result.stderr and result.stderr.count('\n') == 1, result.stderr

@@ -20,7 +20,7 @@ RATES = ('steps_per_second', 'real_time_factor', 'baseline_real_time_factor',
 @pytest.mark.parametrize('extra', [[], ['--faults', '--scenario', 'S1', '--dt', '1e-5']],
                          ids=['clean', 'faults'])
 def test_bench_json(extra):
-    result = subprocess.run([sys.executable, '-m', 'dualrotor_ros.cli', 'bench', '--json',
+    result = subprocess.run([sys.executable, '-m', 'dualrotor_ros', 'bench', '--json',
                              '--seconds', '0.02', '--repeats', '2', *extra],
                             capture_output=True, text=True, timeout=600, cwd=REPO)
     assert result.returncode == 0, result.stderr

@@ -218,7 +218,7 @@ def test_a_rerun_does_only_what_is_missing(tmp_path, monkeypatch):
 def test_killed_with_sigkill_a_rerun_completes_the_same_index(tmp_path):
     spec = _spec(tmp_path, TINY | {'defaults': {'scenario': 'S2', 'duration_s': 0.2}})
     env = dict(os.environ, PYTHONUNBUFFERED='1')
-    cmd = [sys.executable, '-m', 'dualrotor_ros.cli', 'campaign', str(spec), '--jobs', '1',
+    cmd = [sys.executable, '-m', 'dualrotor_ros', 'campaign', str(spec), '--jobs', '1',
            '--quiet']
     ref = tmp_path / 'ref'
     subprocess.run(cmd + ['--out', str(ref)], check=True, env=env, timeout=600)
@@ -242,7 +242,7 @@ def test_killed_with_sigkill_a_rerun_completes_the_same_index(tmp_path):
 
 
 def test_the_dispatcher_runs_campaign(tmp_path):
-    out = subprocess.run([sys.executable, '-m', 'dualrotor_ros.cli', 'campaign',
+    out = subprocess.run([sys.executable, '-m', 'dualrotor_ros', 'campaign',
                           str(_spec(tmp_path)), '--out', str(tmp_path / 'o'), '--dry-run'],
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr

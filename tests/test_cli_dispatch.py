@@ -8,7 +8,7 @@ import types
 
 import pytest
 
-from dualrotor_ros import cli
+from dualrotor_ros.tools import cli
 from dualrotor_ros.model.parameters import ParameterError
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -77,7 +77,7 @@ def test_unknown_command_is_one_line_and_help_is_the_list(capsys):
 
 
 def test_import_is_light():
-    code = ('import sys, dualrotor_ros.cli; '
+    code = ('import sys, dualrotor_ros.tools.cli; '
             'print(sorted({m.split(".")[0] for m in sys.modules} & {"rclpy", "numba", '
             '"matplotlib"}))')
     done = subprocess.run([sys.executable, '-c', code], cwd=REPO, capture_output=True,

@@ -1,11 +1,11 @@
-"""dualrotor_ros.cliargs: each validator accepts what it should and refuses the rest with one
+"""dualrotor_ros.tools.cliargs: each validator accepts what it should and refuses the rest with one
 error line that names the argument (argparse's exit code 2)."""
 import argparse
 import os
 
 import pytest
 
-from dualrotor_ros import cliargs
+from dualrotor_ros.tools import cliargs
 
 
 def parser():

@@ -8,7 +8,7 @@ from rcl_interfaces.msg import ParameterType
 from rcl_interfaces.srv import GetParameters
 
 from bagtools import REPO, ros_env, script
-from dualrotor_ros import topics as T
+from dualrotor_ros.contract import topics as T
 from dualrotor_ros.nodes.fault import FaultToolError, expand_keys, parse_pairs, split_at
 from test_rig_support import Probe, RigProcess
 

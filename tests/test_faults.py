@@ -1,11 +1,11 @@
-"""Fault parameter set, ground-truth log and YAML fault schedules (dualrotor_ros/faults.py)."""
+"""Fault parameter set, ground-truth log and YAML fault schedules (model/faults.py)."""
 import math
 import os
 
 import pytest
 import yaml
 
-from dualrotor_ros import faults as F
+from dualrotor_ros.model import faults as F
 from dualrotor_ros.model import load_parameters
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))

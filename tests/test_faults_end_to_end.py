@@ -12,7 +12,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 from bagtools import REPO, script
-from dualrotor_ros.faults import parse_fault_text
+from dualrotor_ros.model.faults import parse_fault_text
 
 pytestmark = pytest.mark.slow    # a rig start or tens of simulated seconds
 

@@ -12,8 +12,8 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 from bagtools import REPO, ros_env, script
-from dualrotor_ros import topics as T
-from dualrotor_ros.faults import parse_fault_text
+from dualrotor_ros.contract import topics as T
+from dualrotor_ros.model.faults import parse_fault_text
 from test_rig_support import STARTUP_TIMEOUT_S, ClockWatch, RigProcess
 
 pytestmark = pytest.mark.slow    # a rig start or tens of simulated seconds

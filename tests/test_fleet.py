@@ -13,7 +13,7 @@ import yaml
 
 from bagtools import REPO, ros_env, script
 from domains import DOMAINS
-from dualrotor_ros.fleet import FleetError, commands, load_fleet, namespaced
+from dualrotor_ros.tools.fleet import FleetError, commands, load_fleet, namespaced
 
 DOMAIN = DOMAINS['test_fleet'][0]
 RPM = 2 * math.pi / 60
@@ -106,7 +106,7 @@ def fleet(tmp_path_factory):
         'rigs': [{'namespace': ns, 'inner_rpm': rpm, 'outer_rpm': 1.2 * rpm}
                  for ns, rpm in SPEEDS_RPM.items()]}))
     log = open(tmp / 'fleet.log', 'w+')
-    proc = subprocess.Popen([sys.executable, '-m', 'dualrotor_ros.cli', 'fleet', '--fleet',
+    proc = subprocess.Popen([sys.executable, '-m', 'dualrotor_ros', 'fleet', '--fleet',
                              str(path), '--recorder', 'none', '--no-vibration'],
                             env=ros_env(DOMAIN), stdout=log, stderr=subprocess.STDOUT,
                             cwd=REPO, start_new_session=True)

@@ -8,7 +8,7 @@ import re
 import pytest
 
 from bagtools import REPO
-from dualrotor_ros import topics as T
+from dualrotor_ros.contract import topics as T
 from dualrotor_ros.bag import msgdefs
 from dualrotor_ros.nodes.vibration import stations
 

@@ -16,7 +16,7 @@ from std_msgs.msg import Float64
 
 from test_foxglove_support import Client, ServerProcess, float64_cdr
 from test_rig_support import Probe, RigProcess, assert_contiguous, rig_diagnostics
-from dualrotor_ros import topics as T
+from dualrotor_ros.contract import topics as T
 from dualrotor_ros.bag import msgdefs
 
 DOMAIN = 110

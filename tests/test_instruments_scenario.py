@@ -24,7 +24,7 @@ STATION_ROTOR = {'inner_disk': 'inner', 'outer_rotor': 'outer'}
 
 
 def simulate(out, scenario):
-    result = subprocess.run([sys.executable, '-m', 'dualrotor_ros.cli', 'simulate', '--scenario',
+    result = subprocess.run([sys.executable, '-m', 'dualrotor_ros', 'simulate', '--scenario',
                              scenario, '--duration', str(DURATION_S), '--out', str(out),
                              '--quiet'], capture_output=True, text=True, timeout=600, cwd=REPO)
     assert result.returncode == 0, result.stderr

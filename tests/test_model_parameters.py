@@ -85,7 +85,7 @@ def test_setpoints_refused_with_the_limit():
 
 def test_model_core_imports_no_ros():
     code = ('import sys, dualrotor_ros.model, dualrotor_ros.model.linear, '
-            'dualrotor_ros.model.reference, dualrotor_ros.simulate; '
+            'dualrotor_ros.model.reference, dualrotor_ros.tools.simulate; '
             'bad = [m for m in sys.modules if m.split(".")[0] in ("rclpy", "rosidl_runtime_py") '
             'or m.startswith("dualrotor_ros.nodes")]; print(bad); sys.exit(1 if bad else 0)')
     result = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)

@@ -1,11 +1,11 @@
-"""The rig's real-time pacer (dualrotor_ros.pacing, no ROS) on a fake clock: deadlines by sample
+"""The rig's real-time pacer (nodes/pacing.py, no ROS) on a fake clock: deadlines by sample
 index against the anchor, no drift, catch-up without sleeping, slips counted and re-anchored,
 pause/resume, rate change, flat out. Expected times are worked out by hand from the rates."""
 import math
 
 import pytest
 
-from dualrotor_ros.pacing import Pacer
+from dualrotor_ros.nodes.pacing import Pacer
 
 BLOCK = 200
 RATE = 10_000.0     # Hz: a block is 20 ms of sim time

@@ -92,7 +92,7 @@ def test_recorder_records_everything_once_in_order(tmp_path, signame):
     for m in reader.messages(['/displacement']):
         assert 0 <= m.log_time_ns - m.publish_time_ns < 1_000_000_000
     assert '/diagnostics' in topics   # the recorder's own status, 1 Hz
-    result = subprocess.run([sys.executable, '-m', 'dualrotor_ros.cli', 'bag', 'info', str(bag)],
+    result = subprocess.run([sys.executable, '-m', 'dualrotor_ros', 'bag', 'info', str(bag)],
                             capture_output=True, text=True, timeout=60)
     assert result.returncode == 0, result.stderr
 
@@ -105,7 +105,7 @@ def test_sigkill_then_recover(tmp_path):
     with pytest.raises(Exception, match='recover'):
         open_bag(str(bag))
     out = tmp_path / 'recovered'
-    result = subprocess.run([sys.executable, '-m', 'dualrotor_ros.cli', 'bag', 'recover',
+    result = subprocess.run([sys.executable, '-m', 'dualrotor_ros', 'bag', 'recover',
                              str(bag), '--out', str(out)], capture_output=True, text=True,
                             timeout=60)
     assert result.returncode == 0, result.stderr
@@ -118,7 +118,7 @@ def test_sigkill_then_recover(tmp_path):
     keyphasors = got['/inner/keyphasor']
     assert keyphasors == list(range(len(keyphasors)))
     assert len(keyphasors) >= published['keyphasor'] - 60
-    info = subprocess.run([sys.executable, '-m', 'dualrotor_ros.cli', 'bag', 'info', str(out)],
+    info = subprocess.run([sys.executable, '-m', 'dualrotor_ros', 'bag', 'info', str(out)],
                           capture_output=True, text=True, timeout=60)
     assert info.returncode == 0, info.stderr
 

@@ -20,7 +20,7 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
 from test_rig_support import ClockWatch, RigProcess
-from dualrotor_ros import topics as T
+from dualrotor_ros.contract import topics as T
 
 DOMAIN = 90
 RECORD_S = 10.0

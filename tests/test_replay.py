@@ -142,7 +142,9 @@ def test_replay_loop_plays_the_bag_again_until_stopped(tmp_path):
     write_test_bag(str(bag), BLOCKS, keyphasor_reliability='reliable')
     env = ros_env(LOOP_DOMAIN)
     summary = tmp_path / 'received.json'
-    subscriber = start_subscriber(summary, 4 * BLOCKS, env)   # two passes
+    # two passes and half a third: a count of 4 * BLOCKS can be reached by the third pass's
+    # first block before the second pass's last keyphasor arrives
+    subscriber = start_subscriber(summary, 5 * BLOCKS, env)
     replay = subprocess.Popen([script('replay'), str(bag), '--loop', '--wait-for-subscribers',
                                '--delay', '0.5'], env=env, stdout=subprocess.PIPE,
                               stderr=subprocess.PIPE, text=True)
@@ -157,7 +159,7 @@ def test_replay_loop_plays_the_bag_again_until_stopped(tmp_path):
     assert replay.returncode == 0, stderr
     assert 'Traceback' not in stderr and '(stopped)' in stderr
     received = json.loads(summary.read_text())['received']
-    assert len(received) >= 4 * BLOCKS
+    assert len(received) >= 5 * BLOCKS
     # Each topic's pass is its own run of BLOCKS messages: the first pass's last keyphasor may
     # arrive after the second pass's first block (the same reordering assert_same_messages
     # bounds within a pass), so the passes are not a cut of the arrival list at a count.
@@ -167,6 +169,7 @@ def test_replay_loop_plays_the_bag_again_until_stopped(tmp_path):
         seen[r[0]] = n + 1
         passes[min(n // BLOCKS, 2)].append(r)
     first, second = passes[0], passes[1]
+    assert all(seen[topic] >= 2 * BLOCKS for topic in ('/displacement', '/inner/keyphasor')), seen
     assert_same_messages(first, expected_messages())
     assert_same_messages(second, expected_messages())
     # the second pass starts right after the first one's last message (1.99 s into the bag);

@@ -18,7 +18,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from test_rig_support import (Probe, RigProcess, assert_contiguous, assert_real_time,
                               block_samples, rig_diagnostics, speeds_from, stamp_ns)
-from dualrotor_ros import topics as T
+from dualrotor_ros.contract import topics as T
 from dualrotor_ros.model import Simulator, load_parameters
 
 DOMAIN = 71

@@ -9,7 +9,7 @@ from std_srvs.srv import Trigger
 
 from test_rig_support import (Probe, RigProcess, assert_contiguous, block_samples,
                               rig_diagnostics, stamp_ns)
-from dualrotor_ros import topics as T
+from dualrotor_ros.contract import topics as T
 
 DOMAIN = 72
 STIFF = {f'bearing_{b}__contact_stiffness': 1e13 for b in (1, 2, 3, 4)}

@@ -12,7 +12,7 @@ from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
 
 from test_rig_support import Probe, RigProcess, block_samples, stamp_ns
-from dualrotor_ros import topics as T
+from dualrotor_ros.contract import topics as T
 
 DOMAIN = 122
 ACCELEROMETERS = ['pedestal_1_x', 'pedestal_1_y', 'pedestal_2_x', 'pedestal_2_y',

@@ -11,7 +11,7 @@ from sensor_msgs.msg import PointCloud2
 
 from bagtools import REPO, ros_env, script
 from test_rig_support import Probe, RigProcess, stamp_ns
-from dualrotor_ros import topics as T
+from dualrotor_ros.contract import topics as T
 from dualrotor_ros.nodes import lifecycle
 
 DOMAIN = 120

@@ -6,7 +6,7 @@ import numpy as np
 
 from domains import DOMAINS
 from test_rig_support import Probe, RigProcess, assert_contiguous, block_samples, stamp_ns
-from dualrotor_ros import topics as T
+from dualrotor_ros.contract import topics as T
 
 FLAT_OUT_DOMAIN, FAST_SAMPLING_DOMAIN = DOMAINS['test_rig_rates']
 PROBES = 10   # the default probe set (README)

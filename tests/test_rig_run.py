@@ -5,7 +5,7 @@ import re
 import subprocess
 
 from bagtools import REPO, ros_env
-from dualrotor_ros import topics as T
+from dualrotor_ros.contract import topics as T
 from dualrotor_ros.bag.reader import open_bag
 
 DOMAIN = 75

@@ -15,7 +15,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 
 from test_rig_support import (Probe, RigProcess, assert_contiguous, assert_pacing_account,
                               block_samples, measured_rtf, rig_diagnostics, stamp_ns)
-from dualrotor_ros import topics as T
+from dualrotor_ros.contract import topics as T
 
 DOMAIN = 70
 RECORD_S = 10.0

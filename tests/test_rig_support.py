@@ -20,7 +20,7 @@ from sensor_msgs.msg import JointState, PointCloud2, TimeReference
 from std_msgs.msg import Float64, Float64MultiArray, String
 
 from bagtools import REPO, ros_env, script, stop_process
-from dualrotor_ros import topics as T
+from dualrotor_ros.contract import topics as T
 
 STARTUP_TIMEOUT_S = 120.0   # a wide margin over the measured start (s, docs/performance.md)
 

@@ -15,7 +15,7 @@ import yaml
 from bagtools import REPO, ros_env, script
 from domains import DOMAINS
 from test_rig_support import Probe, RigProcess, block_samples, speeds_from, stamp_ns
-from dualrotor_ros import topics as T
+from dualrotor_ros.contract import topics as T
 from dualrotor_ros.analysis.vectors import nx_vectors
 from dualrotor_ros.nodes.ramp import ramp_end_time
 

@@ -14,7 +14,7 @@ from bagtools import REPO
 from mcap.reader import make_reader
 from test_rosbag2_bags import Topic, build, encode, write_rosbag2
 
-from dualrotor_ros import topics as T
+from dualrotor_ros.contract import topics as T
 from dualrotor_ros.analysis import AnalysisError, load_recording
 from support.synthetic import synthetic_signals, write_bag
 from dualrotor_ros.bag.qos import qos_dict
@@ -123,7 +123,7 @@ def test_rig_topics_found_under_the_namespace(recorded, version):
 def test_analyze_cli_on_the_rosbag2_recording(recorded, tmp_path):
     bags, _ = recorded
     out = tmp_path / 'analysis'
-    result = subprocess.run([sys.executable, '-m', 'dualrotor_ros.cli', 'analyze', bags[8],
+    result = subprocess.run([sys.executable, '-m', 'dualrotor_ros', 'analyze', bags[8],
                              '--what', 'timebase,orbit,spectrum', '--out', str(out)],
                             capture_output=True, text=True, timeout=300, cwd=REPO)
     assert result.returncode == 0, result.stderr
@@ -143,7 +143,7 @@ def test_window_cuts_acceleration_alike(recorded):
 
 def test_bag_without_rig_topics_one_line(tmp_path):
     bag = build('talker', tmp_path)
-    result = subprocess.run([sys.executable, '-m', 'dualrotor_ros.cli', 'analyze', bag,
+    result = subprocess.run([sys.executable, '-m', 'dualrotor_ros', 'analyze', bag,
                              '--out', str(tmp_path / 'out')],
                             capture_output=True, text=True, timeout=120, cwd=REPO)
     assert result.returncode == 2

@@ -27,7 +27,7 @@ WARNINGS = {
 
 
 def bag_info(*args):
-    return subprocess.run([sys.executable, '-m', 'dualrotor_ros.cli', 'bag', 'info', *args],
+    return subprocess.run([sys.executable, '-m', 'dualrotor_ros', 'bag', 'info', *args],
                           capture_output=True, text=True, timeout=60, cwd=REPO)
 
 

@@ -12,7 +12,7 @@ import yaml
 
 from bagtools import REPO
 from test_recorder_live_rig import TOPIC, read_mcap, record_live
-from dualrotor_ros import topics as T
+from dualrotor_ros.contract import topics as T
 
 DOMAIN = 91
 SCENARIO = 'paper_fit'           # chaotic: any difference in the model grows, none may appear
@@ -22,7 +22,7 @@ MIN_COMMON_BLOCKS = 100
 
 
 def simulate(*args):
-    return subprocess.Popen([sys.executable, '-m', 'dualrotor_ros.cli', 'simulate', *args],
+    return subprocess.Popen([sys.executable, '-m', 'dualrotor_ros', 'simulate', *args],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
 
 

@@ -1,4 +1,4 @@
-"""The rig's serialised streams (dualrotor_ros.streams): every message, decoded by rclpy's own
+"""The rig's serialised streams (contract/streams.py): every message, decoded by rclpy's own
 deserialize_message, equals the message built field by field from the documented contract with
 rclpy's message classes (what the rig published before the byte templates). Also: decimation
 stays locked to the global sample index across blocks, stamps cross second boundaries, the
@@ -14,10 +14,10 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState, PointCloud2, PointField, TimeReference
 from std_msgs.msg import Header, String
 
-from dualrotor_ros import topics as T
+from dualrotor_ros.contract import topics as T
 from dualrotor_ros.model import Simulator, load_parameters
 from dualrotor_ros.model.simulator import Block
-from dualrotor_ros.streams import StreamBuilder, StreamConfigError, string_message
+from dualrotor_ros.contract.streams import StreamBuilder, StreamConfigError, string_message
 
 PROBES = ('inner_disk_x', 'inner_disk_y', 'outer_rotor_x', 'outer_rotor_y', 'pedestal_1_x')
 ACCELEROMETERS = ('pedestal_1_x', 'pedestal_1_y', 'pedestal_2_x', 'pedestal_2_y',

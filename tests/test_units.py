@@ -1,10 +1,10 @@
-"""dualrotor_ros.units against independent definitions: 1 r/min is one turn (2 pi rad) per 60 s,
+"""contract/units.py against independent definitions: 1 r/min is one turn (2 pi rad) per 60 s,
 a rotation frequency in Hz is turns per second, 1 m is 10^6 µm."""
 import math
 
 import pytest
 
-from dualrotor_ros import units
+from dualrotor_ros.contract import units
 
 
 def test_speed_conversions():

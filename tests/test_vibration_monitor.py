@@ -21,7 +21,7 @@ from sensor_msgs.msg import JointState
 
 from bagtools import REPO, ros_env, script
 from test_rig_support import Probe, RigProcess, block_samples, stamp_ns
-from dualrotor_ros import topics as T
+from dualrotor_ros.contract import topics as T
 
 DOMAIN = 112
 PERIOD_NS = 100_000    # 10 kHz

@@ -1,6 +1,6 @@
 # A spall on bearing 1's inner race that appears at t = 10 s and deepens over three minutes.
 # Times are sim time (s) on the rig's clock; values SI. Use with `fault --schedule FILE` on a
-# running rig or `dualrotor simulate --faults FILE`. Format: dualrotor_ros/faults.py.
+# running rig or `dualrotor simulate --faults FILE`. Format: dualrotor_ros/model/faults.py.
 schema: dualrotor_ros/fault_schedule
 version: 1
 description: bearing 1 inner-race spall, 0.1 rad wide, 1 to 10 um deep between 10 s and 190 s

@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..cliargs import int_in_range, positive_float, writable_dir
+from dualrotor_ros.tools.cliargs import int_in_range, positive_float, writable_dir
 from .errors import AnalysisError
-from dualrotor_ros.units import M_PER_UM, UM_PER_M
+from dualrotor_ros.contract.units import M_PER_UM, UM_PER_M
 
 WHAT = ('timebase', 'orbit', 'spectrum', 'full-spectrum', 'waterfall', 'bode', 'poincare', 'chaos',
         'envelope', 'whirl', 'vector-change')

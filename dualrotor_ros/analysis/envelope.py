@@ -26,7 +26,7 @@ import scipy.signal as sps
 
 from ..model.bearing import BEARINGS, LINE_LABELS, all_bearing_frequencies
 from .errors import AnalysisError
-from dualrotor_ros.units import UM_PER_M, rpm_to_rad_s
+from dualrotor_ros.contract.units import UM_PER_M, rpm_to_rad_s
 
 if TYPE_CHECKING:
     from .recording import Recording

@@ -23,8 +23,8 @@ from numpy.typing import ArrayLike
 from .errors import AnalysisError
 from .spectra import full_spectrum
 from .vectors import revolution_fit
-from dualrotor_ros.units import UM_PER_M as UM   # display: m -> µm
-from dualrotor_ros.units import rpm_to_hz
+from dualrotor_ros.contract.units import UM_PER_M as UM  # display: m -> µm
+from dualrotor_ros.contract.units import rpm_to_hz
 
 if TYPE_CHECKING:
     from .recording import Recording

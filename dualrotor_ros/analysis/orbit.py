@@ -11,7 +11,7 @@ from scipy.interpolate import CubicSpline
 
 from .errors import AnalysisError
 from .vectors import revolution_fit
-from dualrotor_ros.units import UM_PER_M as UM   # display: m -> µm
+from dualrotor_ros.contract.units import UM_PER_M as UM  # display: m -> µm
 
 if TYPE_CHECKING:
     from .recording import Recording

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dualrotor_ros.units import rpm_to_hz
+from dualrotor_ros.contract.units import rpm_to_hz
 from matplotlib.figure import Figure
 from scipy.signal import find_peaks
 

@@ -33,7 +33,7 @@ from scipy.spatial import cKDTree
 
 from .chaos import zero_one_test
 from .errors import AnalysisError
-from dualrotor_ros.units import UM_PER_M as UM   # display: m -> µm
+from dualrotor_ros.contract.units import UM_PER_M as UM  # display: m -> µm
 
 if TYPE_CHECKING:
     from .recording import Recording

@@ -14,9 +14,9 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import yaml
 
-from .. import topics as T
+from dualrotor_ros.contract import topics as T
 from .errors import AnalysisError
-from dualrotor_ros.units import RPM_PER_HZ, RPM_PER_RAD_S
+from dualrotor_ros.contract.units import RPM_PER_HZ, RPM_PER_RAD_S
 
 
 @dataclass
@@ -202,7 +202,7 @@ def _block_columns(msg, want, topic=T.DISPLACEMENT, what='probe'):
             raise AnalysisError(
                 f"{topic} field '{f.name}' is not a FLOAT64 at offset {8 * i} "
                 f'(datatype {f.datatype}, offset {f.offset}); the topic contract '
-                f'(dualrotor_ros/topics.py) needs one little-endian FLOAT64 per {what}')
+                f'(dualrotor_ros/contract/topics.py) needs one little-endian FLOAT64 per {what}')
     if getattr(msg, 'is_bigendian', False):
         raise AnalysisError(f'{topic} blocks are big-endian; the topic contract needs '
                             'little-endian FLOAT64 fields')

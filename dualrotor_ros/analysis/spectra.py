@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike
 import scipy.signal as sps
 
 from .errors import AnalysisError
-from dualrotor_ros.units import UM_PER_M as UM   # display: m -> µm
+from dualrotor_ros.contract.units import UM_PER_M as UM  # display: m -> µm
 
 if TYPE_CHECKING:
     from .recording import Recording

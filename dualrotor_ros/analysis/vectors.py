@@ -23,8 +23,8 @@ from numpy.typing import ArrayLike
 from scipy.interpolate import CubicSpline
 
 from .errors import AnalysisError
-from dualrotor_ros.units import RPM_PER_HZ
-from dualrotor_ros.units import UM_PER_M as UM   # display: m -> µm
+from dualrotor_ros.contract.units import RPM_PER_HZ
+from dualrotor_ros.contract.units import UM_PER_M as UM  # display: m -> µm
 
 if TYPE_CHECKING:
     from .recording import Recording

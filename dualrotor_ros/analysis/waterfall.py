@@ -12,8 +12,8 @@ import scipy.signal as sps
 
 from .errors import AnalysisError
 from .spectra import _ENBW_BINS, _segment
-from dualrotor_ros.units import UM_PER_M as UM   # display: m -> µm
-from dualrotor_ros.units import rpm_to_hz
+from dualrotor_ros.contract.units import UM_PER_M as UM  # display: m -> µm
+from dualrotor_ros.contract.units import rpm_to_hz
 
 if TYPE_CHECKING:
     from .recording import Recording

@@ -16,7 +16,7 @@ from scipy import linalg, optimize
 from . import layout as L
 from .bearing import contact_stiffness, element_stiffness
 from .statics import static_equilibrium
-from dualrotor_ros.units import RAD_S_PER_RPM as RPM
+from dualrotor_ros.contract.units import RAD_S_PER_RPM as RPM
 
 
 def bearing_tangent_stiffness(params, b, delta, n_cage=64):

@@ -32,9 +32,9 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
-from dualrotor_ros import faults as F
-from dualrotor_ros import topics as T
-from dualrotor_ros.fleet import NAMESPACE_HELP, namespaced_argv
+from dualrotor_ros.model import faults as F
+from dualrotor_ros.contract import topics as T
+from dualrotor_ros.tools.fleet import NAMESPACE_HELP, namespaced_argv
 from dualrotor_ros.nodes.lifecycle import (ArgumentError, init_rclpy, install_tool_signals,
                                            raise_if_stopped)
 

@@ -44,10 +44,10 @@ from rclpy.serialization import deserialize_message
 from std_msgs.msg import Float64
 
 from dualrotor_ros import compat
-from dualrotor_ros import topics as T
+from dualrotor_ros.contract import topics as T
 from dualrotor_ros.bag import msgdefs
 from dualrotor_ros.nodes.bag_ros import message_class, subscription_qos
-from dualrotor_ros.fleet import namespaced_argv
+from dualrotor_ros.tools.fleet import namespaced_argv
 from dualrotor_ros.nodes.intake import Intake
 from dualrotor_ros.nodes.lifecycle import run_node
 from dualrotor_ros.nodes.node_help import print_help_if_asked

@@ -40,7 +40,7 @@ import sys
 import tempfile
 import threading
 
-from dualrotor_ros.cliargs import YamlFileError, load_yaml_file
+from dualrotor_ros.tools.cliargs import YamlFileError, load_yaml_file
 
 EXIT_OK = 0
 EXIT_ERROR = 1

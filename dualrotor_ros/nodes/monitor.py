@@ -21,10 +21,10 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from dualrotor_ros import topics as T
-from dualrotor_ros import units
-from dualrotor_ros.cliargs import float_in_range, int_in_range
-from dualrotor_ros.fleet import NAMESPACE_HELP, namespaced_argv
+from dualrotor_ros.contract import topics as T
+from dualrotor_ros.contract import units
+from dualrotor_ros.tools.cliargs import float_in_range, int_in_range
+from dualrotor_ros.tools.fleet import NAMESPACE_HELP, namespaced_argv
 from dualrotor_ros.nodes.lifecycle import run_node
 from dualrotor_ros.nodes.node_help import plain_arguments
 

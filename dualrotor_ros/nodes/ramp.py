@@ -41,13 +41,13 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, String
 
-from dualrotor_ros import topics as T
-from dualrotor_ros.cliargs import (YamlFileError, existing_file, float_in_range, load_yaml_file,
-                                   positive_float)
+from dualrotor_ros.contract import topics as T
+from dualrotor_ros.tools.cliargs import (YamlFileError, existing_file, float_in_range,
+                                         load_yaml_file, positive_float)
 from dualrotor_ros.nodes.lifecycle import (ArgumentError, init_rclpy, install_tool_signals,
                                            raise_if_stopped)
-from dualrotor_ros.units import RAD_S_PER_RPM, RPM_PER_RAD_S
-from dualrotor_ros.fleet import NAMESPACE_HELP, namespaced_argv
+from dualrotor_ros.contract.units import RAD_S_PER_RPM, RPM_PER_RAD_S
+from dualrotor_ros.tools.fleet import NAMESPACE_HELP, namespaced_argv
 
 
 class ProfileError(ValueError):

@@ -30,7 +30,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from dualrotor_ros import compat
-from dualrotor_ros import topics as contract
+from dualrotor_ros.contract import topics as contract
 from dualrotor_ros.bag.errors import BagError
 from dualrotor_ros.bag.writer import DEFAULT_CHUNK_SIZE, BagWriter
 from dualrotor_ros.nodes.bag_ros import (message_class, profile_to_dict, subscription_qos,

@@ -25,7 +25,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rcl_interfaces.msg import ParameterDescriptor
 from rosgraph_msgs.msg import Clock
 
-from dualrotor_ros import topics as contract
+from dualrotor_ros.contract import topics as contract
 from dualrotor_ros.bag.cli import OneLineArgumentParser
 from dualrotor_ros.bag.errors import BagError
 from dualrotor_ros.bag.reader import open_bag

@@ -29,7 +29,7 @@ Publishes (relative names, SI units, REP 103):
   rig_info              std_msgs/String (YAML, transient local): sample rate, probes, parameters;
                         republished whenever a parameter changes
   faults                std_msgs/String (YAML, transient local): the ground truth of the fault and
-                        instrument state (dualrotor_ros/faults.py FaultLog), at start-up and after
+                        instrument state (model/faults.py FaultLog), at start-up and after
                         every runtime change of a fault/instrument parameter, each change with
                         the sim time it took effect (the start of the next block)
 Subscribes: inner/speed_setpoint, outer/speed_setpoint (std_msgs/Float64, rad/s): the target,
@@ -51,10 +51,10 @@ Parameter `wait_for_subscribers` (default false): hold at t = 0 until a subscrib
 `displacement` is matched, so a recorder started with the rig gets the first block.
 
 Timing: the model steps on a thread of its own against a monotonic deadline counted in samples
-from a wall-clock anchor (dualrotor_ros/pacing.py), so it neither drifts nor bunches. When the
+from a wall-clock anchor (dualrotor_ros/nodes/pacing.py), so it neither drifts nor bunches. When the
 machine cannot keep up the rig catches up for a while (no sleep between blocks), then slips
 (re-anchors: sim time falls behind wall time) and says so; it never drops or repeats samples.
-The messages are CDR templates patched in place (dualrotor_ros/streams.py), serialised and
+The messages are CDR templates patched in place (dualrotor_ros/contract/streams.py), serialised and
 published as bytes by a third thread, in block order, while the stepping thread computes the
 next block (the kernel releases the GIL): flat out, the stepping thread does little but
 physics. The executor (another thread) only serves setpoints, services, parameters and the 1 Hz
@@ -79,16 +79,16 @@ from sensor_msgs.msg import JointState, PointCloud2, TimeReference
 from std_msgs.msg import Float64, Float64MultiArray, String
 from std_srvs.srv import SetBool, Trigger
 
-from dualrotor_ros import streams as S
-from dualrotor_ros import topics as T
-from dualrotor_ros.faults import FaultLog
+from dualrotor_ros.contract import streams as S
+from dualrotor_ros.contract import topics as T
+from dualrotor_ros.model.faults import FaultLog
 from dualrotor_ros.model import PARAMETER_SPECS, ParameterError, SimulationDiverged, Simulator
 from dualrotor_ros.model.statics import StaticSolveError
 from dualrotor_ros.nodes.lifecycle import name_native_thread, run_node
 from dualrotor_ros.nodes.rig_diagnostics import RigDiagnostics
 from dualrotor_ros.nodes.rig_parameters import declare_parameters, model_from
-from dualrotor_ros.pacing import Pacer
-from dualrotor_ros.units import RPM_PER_RAD_S
+from dualrotor_ros.nodes.pacing import Pacer
+from dualrotor_ros.contract.units import RPM_PER_RAD_S
 
 MAX_LAG_S = 0.5          # backlog the rig catches up; beyond it, it slips
 # Blocks computed but not yet published: one being published and one waiting keeps both
@@ -469,7 +469,7 @@ def start(node, stop):
 
 
 def main(args=None):
-    from dualrotor_ros.fleet import namespaced_argv   # the clock follows the namespace
+    from dualrotor_ros.tools.fleet import namespaced_argv  # the clock follows the namespace
     return run_node('rig', Rig, namespaced_argv(args, 'rig'),
                     errors=(ParameterError, S.StreamConfigError, StaticSolveError),
                     on_start=start)

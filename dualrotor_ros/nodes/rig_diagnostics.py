@@ -8,8 +8,8 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.qos import QoSProfile
 
-from dualrotor_ros import topics as T
-from dualrotor_ros.units import RPM_PER_RAD_S
+from dualrotor_ros.contract import topics as T
+from dualrotor_ros.contract.units import RPM_PER_RAD_S
 
 
 class RigDiagnostics:

@@ -37,8 +37,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from sensor_msgs.msg import JointState, PointCloud2, TimeReference
 from std_msgs.msg import String
 
-from dualrotor_ros import topics as T
-from dualrotor_ros import units
+from dualrotor_ros.contract import topics as T
+from dualrotor_ros.contract import units
 from dualrotor_ros.analysis.errors import AnalysisError
 from dualrotor_ros.analysis.vectors import probe_vectors
 from dualrotor_ros.nodes.intake import Intake

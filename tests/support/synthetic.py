@@ -7,8 +7,8 @@ rig_info. The speed may ramp linearly (run-up / coast-down).
 import numpy as np
 import yaml
 
-from dualrotor_ros import topics as T
-from dualrotor_ros.units import M_PER_UM, RAD_S_PER_RPM
+from dualrotor_ros.contract import topics as T
+from dualrotor_ros.contract.units import M_PER_UM, RAD_S_PER_RPM
 
 DEFAULT_PROBES = ('inner_disk_x', 'inner_disk_y', 'outer_rotor_x', 'outer_rotor_y')
 

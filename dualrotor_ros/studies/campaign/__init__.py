@@ -103,7 +103,7 @@ def run_campaign(campaign, out, jobs=None, scheduler=None, progress=True):
 
 # -- command line ----------------------------------------------------------------------------
 def _parser():
-    from dualrotor_ros.cliargs import existing_file, int_in_range, writable_dir
+    from dualrotor_ros.tools.cliargs import existing_file, int_in_range, writable_dir
     p = argparse.ArgumentParser(prog='dualrotor campaign', description=__doc__.split('\n')[0])
     p.add_argument('spec', type=existing_file, help='campaign spec (YAML)')
     p.add_argument('--out', type=writable_dir, required=True,

@@ -6,7 +6,7 @@ import shutil
 import time
 from pathlib import Path
 
-from dualrotor_ros.units import RAD_S_PER_RPM
+from dualrotor_ros.contract.units import RAD_S_PER_RPM
 
 from .spec import EPOCH_NS, TYPICAL_INSTRUMENTS_SCENARIO, CampaignError
 
@@ -101,10 +101,10 @@ def bag_digest(directory):
 def run_one(task):
     """Worker entry point (picklable): write one run's bag, return its index row."""
     from dualrotor_ros.bag.writer import BagWriter
-    from dualrotor_ros.faults import Schedule
+    from dualrotor_ros.model.faults import Schedule
     from dualrotor_ros.model import Simulator, SimulationDiverged, load_parameters
-    from dualrotor_ros.simulate import OfflineRecording, build_model
-    from dualrotor_ros.streams import StreamBuilder
+    from dualrotor_ros.tools.simulate import OfflineRecording, build_model
+    from dualrotor_ros.contract.streams import StreamBuilder
     wall0, cpu0 = time.perf_counter(), time.process_time()
     run, settings, out = task['run'], task['settings'], Path(task['out'])
     from dualrotor_ros.model import ParameterError

@@ -1,7 +1,7 @@
 """Settings of the reproduction: the models, figure names, grids (FULL, QUICK) and the
 verdict rules shown in REPORT.md.
 """
-from dualrotor_ros.units import RAD_S_PER_RPM, UM_PER_M
+from dualrotor_ros.contract.units import RAD_S_PER_RPM, UM_PER_M
 
 UM = UM_PER_M
 RPM = RAD_S_PER_RPM

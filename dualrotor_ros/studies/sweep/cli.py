@@ -4,7 +4,7 @@ import argparse
 import math
 from dataclasses import replace
 
-from dualrotor_ros.cliargs import finite_float, float_in_range, int_in_range, writable_dir
+from dualrotor_ros.tools.cliargs import finite_float, float_in_range, int_in_range, writable_dir
 from dualrotor_ros.model import ParameterError, load_parameters
 
 from .spec import START_NAMES, SweepSpec, grid, spec_from_named

@@ -3,9 +3,8 @@ CSV columns and row keys, and the independent tasks a spec splits into.
 """
 from dataclasses import dataclass, field, replace
 
-from dualrotor_ros.model import ParameterError
-from dualrotor_ros.model import load_scenarios
-from dualrotor_ros.units import RAD_S_PER_RPM, UM_PER_M
+from dualrotor_ros.model import ParameterError, load_scenarios
+from dualrotor_ros.contract.units import RAD_S_PER_RPM, UM_PER_M
 
 UM = UM_PER_M
 RPM = RAD_S_PER_RPM

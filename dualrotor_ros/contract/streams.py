@@ -18,8 +18,8 @@ import struct
 import numpy as np
 import yaml
 
-from . import topics as T
-from .bag import cdr
+from dualrotor_ros.contract import topics as T
+from dualrotor_ros.bag import cdr
 
 MAX_BLOCK_SAMPLES = 1_000_000   # one message per block: beyond this a block is a typo
 _MARK_BYTE = 0x11

@@ -13,10 +13,10 @@ import statistics
 import sys
 import time
 
-from ..cliargs import int_in_range, positive_float
-from .parameters import ParameterError, load_parameters, scenario_names
-from .reference import ReferenceModel, solve_reference
-from .simulator import Simulator
+from dualrotor_ros.tools.cliargs import int_in_range, positive_float
+from dualrotor_ros.model.parameters import ParameterError, load_parameters, scenario_names
+from dualrotor_ros.model.reference import ReferenceModel, solve_reference
+from dualrotor_ros.model.simulator import Simulator
 
 # A spall on bearing 1 and a ring the S2 orbit (up to ~110 um from the axis) runs into.
 FAULTS = {'bearing_1.inner_race_defect_depth': 5e-6, 'bearing_1.inner_race_defect_width': 0.2,

@@ -15,7 +15,7 @@ import math
 
 import yaml
 
-from .model.parameters import PARAMETER_SPECS, ParameterError, check_value, read_yaml
+from dualrotor_ros.model.parameters import PARAMETER_SPECS, ParameterError, check_value, read_yaml
 
 FAULTS_SCHEMA = 'dualrotor_ros/faults'
 FAULTS_VERSION = 1

@@ -13,16 +13,17 @@ import warnings
 
 from tqdm import tqdm
 
-from . import topics as T
-from .bag.errors import BagError
-from .bag.qos import qos_dict
-from .bag.writer import BagWriter
-from .faults import FaultLog, ScheduleError, load_schedule
-from .model import ParameterError, SimulationDiverged, Simulator, load_parameters, scenario_names
-from .model.parameters import StepSizeWarning
-from .model.statics import StaticSolveError
-from .streams import (StreamBuilder, StreamConfigError, positive_rate, rig_info_text,
-                      string_message)
+from dualrotor_ros.contract import topics as T
+from dualrotor_ros.bag.errors import BagError
+from dualrotor_ros.bag.qos import qos_dict
+from dualrotor_ros.bag.writer import BagWriter
+from dualrotor_ros.model.faults import FaultLog, ScheduleError, load_schedule
+from dualrotor_ros.model import (ParameterError, SimulationDiverged, Simulator, load_parameters,
+                                 scenario_names)
+from dualrotor_ros.model.parameters import StepSizeWarning
+from dualrotor_ros.model.statics import StaticSolveError
+from dualrotor_ros.contract.streams import (StreamBuilder, StreamConfigError, positive_rate,
+                                            rig_info_text, string_message)
 
 RELIABLE = [qos_dict(reliability='reliable', durability='volatile')]
 LATCHED = [qos_dict(reliability='reliable', durability='transient_local')]

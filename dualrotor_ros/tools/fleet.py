@@ -22,7 +22,7 @@ import sys
 import time
 from pathlib import Path
 
-from dualrotor_ros.units import RAD_S_PER_RPM
+from dualrotor_ros.contract.units import RAD_S_PER_RPM
 
 FLEET_SCHEMA = 'dualrotor_ros/fleet'
 FLEET_VERSION = 1
@@ -117,7 +117,7 @@ def _number(v, where, low=0.0, high=None, open_low=False):
 
 
 def _rig_entry(entry, where, base):
-    from dualrotor_ros.faults import is_fault_parameter
+    from dualrotor_ros.model.faults import is_fault_parameter
     from dualrotor_ros.model.parameters import PARAMETER_SPECS, ParameterError, check_value
     if not isinstance(entry, dict):
         raise FleetError(f'{where}: expected a mapping, got {entry!r}')
@@ -155,7 +155,7 @@ def _rig_entry(entry, where, base):
         path = Path(rig['schedule'])
         if not path.is_file():
             raise FleetError(f'{where}.schedule: {path}: no such file')
-        from dualrotor_ros.faults import ScheduleError, load_schedule
+        from dualrotor_ros.model.faults import ScheduleError, load_schedule
         try:
             load_schedule(path)
         except ScheduleError as exc:
@@ -243,7 +243,7 @@ def commands(fleet, recorder='per-rig', out_dir='recordings/fleet', vibration=Tr
             procs.append((f'fault{ns}', [py, '-m', 'dualrotor_ros.nodes.fault', '--namespace',
                                          ns, '--schedule', rig['schedule'], '--timeout', '60']))
     if recorder == 'one':
-        from dualrotor_ros import topics as T
+        from dualrotor_ros.contract import topics as T
         spaces = '|'.join(re.escape(r['namespace']) for r in fleet)
         rel = '|'.join(re.escape(t) for t in T.RECORDED_BY_DEFAULT if not t.startswith('/'))
         procs.append(('recorder', [py, '-m', 'dualrotor_ros.nodes.recorder', '--ros-args',
@@ -292,7 +292,8 @@ def run_fleet(procs, duration=None, say=print):
 
 
 def _parser():
-    from dualrotor_ros.cliargs import existing_file, int_in_range, positive_float, writable_dir
+    from dualrotor_ros.tools.cliargs import (existing_file, int_in_range, positive_float,
+                                             writable_dir)
     p = argparse.ArgumentParser(prog='dualrotor fleet', description=__doc__.split('\n')[0])
     p.add_argument('--rigs', type=int_in_range(1, MAX_RIGS),
                    help='number of rigs (default: those of --fleet, else 3)')

@@ -15,14 +15,14 @@ import os
 import sys
 
 SUBCOMMANDS = {
-    'simulate': ('dualrotor_ros.simulate', 'run the model without ROS and write a bag'),
-    'bench': ('dualrotor_ros.model.bench', 'benchmark the stepping kernel'),
+    'simulate': ('dualrotor_ros.tools.simulate', 'run the model without ROS and write a bag'),
+    'bench': ('dualrotor_ros.tools.bench', 'benchmark the stepping kernel'),
     'bag': ('dualrotor_ros.bag.cli', 'bag tools: info, recover'),
     'analyze': ('dualrotor_ros.analysis.cli', 'analyse a recording (orbits, spectra, ...)'),
     'sweep': ('dualrotor_ros.studies.sweep', 'bifurcation, 2-D map and resonance sweeps'),
     'reproduce': ('dualrotor_ros.studies.reproduce', "regenerate the paper's figures"),
     'campaign': ('dualrotor_ros.studies.campaign', 'many labelled fault runs from a spec'),
-    'fleet': ('dualrotor_ros.fleet', 'N rigs on one ROS graph, one namespace each'),
+    'fleet': ('dualrotor_ros.tools.fleet', 'N rigs on one ROS graph, one namespace each'),
 }
 
 # Errors that carry a message meant for the user: (module, class). Looked up only after one was
