@@ -5,6 +5,7 @@ import csv
 import gzip
 import io
 import subprocess
+import time
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -142,6 +143,46 @@ def _git(args, cwd):
                               timeout=10, cwd=cwd).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return ''
+
+
+def head_commit():
+    """Short HEAD of the working directory's repository, flagged when the model or config
+    differ from it (what produced rows computed now)."""
+    head = _git(['rev-parse', '--short', 'HEAD'], cwd=None)
+    if not head:
+        return 'unknown'
+    dirty = [ln[3:] for ln in _git(['status', '--porcelain', '--', 'dualrotor_ros/model',
+                                    'config'], cwd=None).splitlines()]
+    return head + (f' (uncommitted changes to {", ".join(dirty)})' if dirty else '')
+
+
+PROVENANCE = 'provenance.csv'
+PROVENANCE_COLUMNS = ('utc', 'commit', 'sweep', 'rows_added')
+
+
+def log_rows(data, added):
+    """Append {sweep name: rows added} of one sweep pass to data/provenance.csv, with the
+    commit that computed them."""
+    path = Path(data) / PROVENANCE
+    new = not path.exists()
+    stamp, commit = time.strftime('%Y-%m-%d %H:%M', time.gmtime()), head_commit()
+    with open(path, 'a', newline='') as f:
+        w = csv.writer(f)
+        if new:
+            w.writerow(PROVENANCE_COLUMNS)
+        w.writerows([(stamp, commit, name, n) for name, n in added.items() if n])
+
+
+def row_commits(data):
+    """{sweep name: [(commit, rows)]} of data/provenance.csv ({} without the file)."""
+    path = Path(data) / PROVENANCE
+    if not path.exists():
+        return {}
+    out = {}
+    with open(path, newline='') as f:
+        for r in csv.DictReader(f):
+            out.setdefault(r['sweep'], []).append((r['commit'], int(r['rows_added'])))
+    return out
 
 
 def data_commit(files):

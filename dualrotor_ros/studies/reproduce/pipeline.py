@@ -12,7 +12,7 @@ from .claims import (agreement, claim_a, claim_b, claim_c, claim_d, claim_e17, c
                      claim_routes, disagreements, intermittency_onset, intermittency_part,
                      intermittency_result, jump_table, resonance_peaks, static_rows)
 from .data import (Carried, PREVIOUS_ACCOUNT, claim_texts, data_commit, intermittency_path,
-                   paper_fit_reference, previous_report, section_clearances)
+                   log_rows, paper_fit_reference, previous_report, section_clearances)
 from .figures import (bifurcation_figures, branch_attractors, campbell, fig_6, figs_4_5,
                       intermittency_figure)
 from .report import write_report
@@ -20,6 +20,23 @@ from .runs import (intermittency_series, map_spec, map_title, pool_map, runup, s
                    s3_specs, section_run)
 from .settings import (FIG_NAMES, FULL, INTERMITTENCY_MODELS, MODELS, ORBIT_FIGS, QUICK,
                        S2_BEARINGS, S3_MODELS, SCENARIO)
+
+
+def main_specs(settings):
+    """The sweeps of a reproduction: S2 per model and bearing, S3 per model, the map."""
+    specs = [s for m in MODELS for s in s2_specs(m, settings)]
+    specs += [s for m in S3_MODELS for s in s3_specs(m, settings)]
+    mspec = map_spec(settings) if settings['map'] else None
+    return specs + ([mspec] if mspec else []), mspec
+
+
+def sweep_pass(specs, data, jobs, progress=True):
+    """run_sweeps, logging the rows each sweep gained and the commit that computed them
+    (data/provenance.csv)."""
+    before = {n: len(read_rows(p[0])) for n, p in sweep_paths(specs, data).items()}
+    paths = run_sweeps(specs, data, jobs, progress=progress, draw=False)
+    log_rows(data, {n: len(read_rows(p[0])) - before[n] for n, p in paths.items()})
+    return paths
 
 
 def reproduce(out, quick=False, jobs=None, progress=True, reuse_only=False, from_data=False,
@@ -36,15 +53,11 @@ def reproduce(out, quick=False, jobs=None, progress=True, reuse_only=False, from
     t0 = time.perf_counter()
     timings = {}
     previous = previous_report(out / 'REPORT.md') if from_data else None
-    specs = [s for m in MODELS for s in s2_specs(m, settings)]
-    specs += [s for m in S3_MODELS for s in s3_specs(m, settings)]
-    mspec = map_spec(settings) if settings['map'] else None
-    if mspec:
-        specs.append(mspec)
+    specs, mspec = main_specs(settings)
     if reuse_only or from_data:     # figures and verdicts from the sweep rows in <out>/data
         paths = sweep_paths(specs, data)
     else:
-        paths = run_sweeps(specs, data, jobs, progress=progress, draw=False)
+        paths = sweep_pass(specs, data, jobs, progress)
     complete = completeness(specs, data)
     timings['sweeps'] = time.perf_counter() - t0
     t1 = time.perf_counter()

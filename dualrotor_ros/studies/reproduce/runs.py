@@ -110,11 +110,15 @@ def s3_specs(model, settings):
     specs = []
     for excitation, name in (('inner', 'S3-I'), ('outer', 'S3-O')):
         named = spec_from_named(name, dt=settings['dt'])
-        step = settings['s3_step_rpm'] * RPM * (1.0 if excitation == 'inner' else 1.2)
+        if excitation == 'inner':
+            step, betas, hold = settings['s3_step_rpm'] * RPM, settings['betas'], named.hold_revs
+        else:       # steps in outer r/min
+            step, betas = settings['s3o_step_rpm'] * RPM, settings['s3o_betas']
+            hold = settings['s3o_hold_revs']
         lo, hi = named.values[0], named.values[-1]
         n = int(round((hi - lo) / step))
         values = tuple(lo + i * step for i in range(n + 1))
-        specs.append(replace(named, values=values, support_betas=settings['betas'],
+        specs.append(replace(named, values=values, support_betas=betas, hold_revs=hold,
                              overrides=model_overrides(model), name=f'{model}_{name}'))
     return specs
 

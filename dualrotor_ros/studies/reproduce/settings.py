@@ -27,6 +27,10 @@ FULL = {'dt': 1e-5, 'transient_teq': 80, 'points': 50, 'check_transient': True,
         'grids_um': {1: (0, 10, 0.1, None, ()), 2: (0, 30, 0.4, 0.1, ((4, 6), (19, 21))),
                      3: (0, 10, 0.1, None, ()), 4: (0, 10, 0.1, None, ())},
         'betas': (0.0, 0.02, 0.05, 0.1), 's3_step_rpm': 100.0, 'runup_accel': 50.0,
+        # Fig 18 (outer-excited): a 200-turn dwell per speed, half the step, and the β range
+        # of "the second critical, not the first" resolved in 0.01 steps.
+        's3o_step_rpm': 60.0, 's3o_hold_revs': 200,
+        's3o_betas': (0.0, 0.02, 0.03, 0.04, 0.05, 0.06, 0.07, 0.08, 0.1),
         'waterfall_hz': 4.0, 'map': 'map-b3', 'map_grid': None, 'map_transient_teq': 40,
         'map_points': 40, 's1_long_s': 90.0, 'section_teq': 100,
         'intermittency_um': tuple(round(2.0 + 0.1 * i, 1) for i in range(16)),
@@ -37,6 +41,7 @@ QUICK = dict(FULL, transient_teq=60, points=50, continuation_teq=25, continuatio
              grids_um={1: (0, 10, 2.0, None, ()), 2: (0, 30, 5.0, None, ()),
                        3: (0, 10, 2.0, None, ()), 4: (0, 10, 2.0, None, ())},
              betas=(0.02, 0.05), s3_step_rpm=200.0, runup_accel=200.0, waterfall_hz=8.0,
+             s3o_step_rpm=240.0, s3o_hold_revs=40, s3o_betas=(0.02, 0.05),
              map_grid=((1.0, 9.0, 2.0), (8000.0, 12000.0, 1000.0)), map_transient_teq=40,
              map_points=50, s1_long_s=30.0, section_teq=60, intermittency_um=(2.0, 3.0),
              intermittency_returns=300)
