@@ -151,8 +151,8 @@ def head_commit():
     head = _git(['rev-parse', '--short', 'HEAD'], cwd=None)
     if not head:
         return 'unknown'
-    dirty = [ln[3:] for ln in _git(['status', '--porcelain', '--', 'dualrotor_ros/model',
-                                    'config'], cwd=None).splitlines()]
+    status = _git(['status', '--porcelain', '--', 'dualrotor_ros/model', 'config'], cwd=None)
+    dirty = [ln.split(maxsplit=1)[-1] for ln in status.splitlines()]
     return head + (f' (uncommitted changes to {", ".join(dirty)})' if dirty else '')
 
 
