@@ -19,7 +19,7 @@ import sys
 import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'tests'))
-from domains import DOMAINS  # noqa: E402
+from support.domains import DOMAINS  # noqa: E402
 
 DOMAIN = DOMAINS['bench_fleet'][0]
 TICKS = os.sysconf('SC_CLK_TCK')

@@ -24,8 +24,8 @@ import psutil
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'tests'))
 
-from test_foxglove_support import STORE, Client, ServerProcess  # noqa: E402
-from test_rig_support import RigProcess  # noqa: E402
+from support.foxglove import STORE, Client, ServerProcess  # noqa: E402
+from support.rig import RigProcess  # noqa: E402
 
 DOMAIN_ID = 119
 SAMPLE_PERIOD_NS = 100_000

@@ -21,8 +21,8 @@ import psutil
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'tests'))
 
-from bagtools import start_publisher  # noqa: E402
-from test_recorder import sequences_mcap, start_recorder  # noqa: E402
+from support.bagtools import start_publisher  # noqa: E402
+from support.recorder import sequences_mcap, start_recorder  # noqa: E402
 
 DOMAIN_ID = 60
 SMALL_RATE_HZ = 400.0

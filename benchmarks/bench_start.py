@@ -33,7 +33,7 @@ import time
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(REPO, 'tests'))
-from domains import DOMAINS  # noqa: E402
+from support.domains import DOMAINS  # noqa: E402
 
 DOMAIN = DOMAINS['bench_start'][0]
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'

@@ -23,8 +23,8 @@ import psutil
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'tests'))
 
-from bagtools import REPO, ros_env  # noqa: E402
-from test_rig_support import RigProcess  # noqa: E402
+from support.bagtools import REPO, ros_env  # noqa: E402
+from support.rig import RigProcess  # noqa: E402
 
 DOMAIN_ID = 118
 

@@ -37,8 +37,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 sys.path.insert(0, os.path.join(REPO, 'tests'))
 
-from bagtools import ros_env, script, stop_process  # noqa: E402
-from test_foxglove_support import STORE, URL, Client  # noqa: E402
+from support.bagtools import ros_env, script, stop_process  # noqa: E402
+from support.foxglove import STORE, URL, Client  # noqa: E402
 from dualrotor_ros.bag.info import validate_bag  # noqa: E402
 from dualrotor_ros.bag.reader import open_bag  # noqa: E402
 
@@ -199,7 +199,8 @@ def main():
         yaml.safe_dump(PROFILE, f)
 
     started = time.monotonic()
-    procs = [Process('recorder', [script('recorder'), '--ros-args', '-p',
+    procs = [Process('recorder', [script('recorder'), '--ros-args', '--params-file',
+                                  os.path.join(REPO, 'config', 'recorder.yaml'), '-p',
                                   f'output_dir:={bag_path}'], a.out, a.domain),
              Process('vibration', [script('vibration')], a.out, a.domain),
              Process('foxglove_server', [script('foxglove_server'), '--ros-args', '-p',

@@ -6,7 +6,7 @@ draws seeded random sets (per bearing: ball count, clearance, contact stiffness,
 per support: linear and cubic stiffness, damping), solves the static equilibrium of each and
 checks it against the independent NumPy model (``model/reference.py``): residual force, and a
 minimum of the potential (every small move costs work against that model's forces). Prints
-every failure and the failure count; exits 1 if there is any. tests/test_statics_property.py
+every failure and the failure count; exits 1 if there is any. tests/model/test_statics_property.py
 runs the same check on a few sets in CI.
 """
 import argparse

@@ -4,8 +4,8 @@
 * Every test in a module that uses ROS is marked ``ros`` (markers are registered in setup.cfg),
   so ``pytest -m "not ros"`` runs the pure-Python tests without rclpy or DDS. A module uses ROS
   when it imports rclpy, a ROS message/runtime package or a node of dualrotor_ros (anywhere in
-  the module, also inside a function or through ``pytest.importorskip``), the rig test support,
-  another test module or a tests/support module that uses ROS, or the ROS helpers of bagtools
+  the module, also inside a function or through ``pytest.importorskip``), a tests/support module
+  that uses ROS (the rig and Foxglove fixtures), or the ROS helpers of support.bagtools
   (``ros_env``, ``start_publisher``: ROS processes on their own domain). A test may also carry
   the mark itself.
 """
@@ -28,8 +28,9 @@ ROS_PACKAGES = {'rclpy', 'rosidl_runtime_py', 'rosidl_parser', 'rosbag2_py', 'la
                 'launch_ros', 'std_msgs', 'sensor_msgs', 'rosgraph_msgs', 'diagnostic_msgs',
                 'std_srvs', 'rcl_interfaces', 'builtin_interfaces'}
 ROS_MODULE_PREFIXES = ('dualrotor_ros.nodes',)
-BAGTOOLS_ROS_NAMES = {'ros_env', 'start_publisher'}
 SUPPORT_PACKAGE = 'support'     # tests/support/: fixtures, judged by their own imports
+BAGTOOLS = 'support.bagtools'
+BAGTOOLS_ROS_NAMES = {'ros_env', 'start_publisher'}
 
 
 def _imported(tree):
@@ -49,7 +50,7 @@ def _imported(tree):
 @functools.lru_cache(maxsize=None)
 def uses_ros(path, _visiting=()):
     """True if the test module at ``path`` needs ROS (see the module docstring)."""
-    if path in _visiting:      # test modules importing each other
+    if path in _visiting:      # support modules importing each other
         return False
     try:
         with open(path, encoding='utf-8') as f:
@@ -60,15 +61,13 @@ def uses_ros(path, _visiting=()):
         top = module.split('.')[0]
         if top in ROS_PACKAGES or module.startswith(ROS_MODULE_PREFIXES):
             return True
-        if top == 'bagtools' and BAGTOOLS_ROS_NAMES & set(names):
-            return True
+        if module == BAGTOOLS:    # ROS only through its ROS helpers
+            if BAGTOOLS_ROS_NAMES & set(names):
+                return True
+            continue
         if top == SUPPORT_PACKAGE and module != top:   # a fixture module that may use ROS
             helper = os.path.join(TESTS_DIR, *module.split('.')) + '.py'
             if os.path.isfile(helper) and uses_ros(helper, _visiting + (path,)):
-                return True
-        if top.startswith('test_') and top != os.path.splitext(os.path.basename(path))[0]:
-            sibling = os.path.join(TESTS_DIR, top + '.py')
-            if os.path.isfile(sibling) and uses_ros(sibling, _visiting + (path,)):
                 return True
     return False
 

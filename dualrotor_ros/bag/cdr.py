@@ -4,7 +4,7 @@ Encoders are mcap_ros2's dynamic serialisers built from the same schema text the
 bytes equal rclpy's `serialize_message` for the same content except in CDR alignment padding:
 Fast CDR leaves padding bytes uninitialised (they vary between calls) and pads after an empty
 trailing float64 sequence, where this writes zeros and no trailing pad. Both decode to the same
-message either way (tests/test_bag_cdr.py checks this per type).
+message either way (tests/bag/test_bag_cdr.py checks this per type).
 
 Messages are plain dicts (nested dicts for sub-messages, lists for arrays); `uint8[]` fields such
 as PointCloud2.data take `bytes`: the fast path, one copy instead of element by element (a list

@@ -330,7 +330,11 @@ class BagWriter:
                     and log_time_ns - file.start_ns >= self.split_duration_ns)
 
     def _split(self):
-        self._finish(self._files[-1])
+        finished = self._files[-1]
+        self._finish(finished)
+        # The writer holds the file's chunk and message indexes until it is dropped: a recorder
+        # that splits keeps its memory flat only if a finished file's writer goes.
+        finished.mcap = finished.stream = None
         self._open_file()
         self.write_metadata_yaml()
 
