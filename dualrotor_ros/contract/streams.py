@@ -12,14 +12,21 @@ A template's patchable slots are found by serialising it a second time with a ma
 one slot (every byte non-zero where the template has zeros): the bytes that differ are the slot.
 That keeps the encoder the single authority on the layout (alignment, padding).
 """
+from __future__ import annotations
+
 import math
 import struct
+from typing import TYPE_CHECKING
 
 import numpy as np
 import yaml
 
 from dualrotor_ros.contract import topics as T
+from dualrotor_ros.contract.units import NS_PER_S
 from dualrotor_ros.bag import cdr
+
+if TYPE_CHECKING:
+    from dualrotor_ros.model.simulator import Block, Simulator
 
 MAX_BLOCK_SAMPLES = 1_000_000   # one message per block: beyond this a block is a typo
 _MARK_BYTE = 0x11
@@ -32,7 +39,7 @@ class StreamConfigError(ValueError):
     pass
 
 
-def positive_rate(value, what):
+def positive_rate(value: object, what: str) -> float:
     """value as a float if it is a positive finite number, else StreamConfigError."""
     try:
         rate = float(value)
@@ -43,7 +50,7 @@ def positive_rate(value, what):
     return rate
 
 
-def whole_ratio(numerator, denominator, what):
+def whole_ratio(numerator: float, denominator: float, what: str) -> int:
     ratio = numerator / denominator
     k = int(round(ratio))
     if k < 1 or abs(ratio - k) > 1e-9 * ratio:
@@ -51,11 +58,11 @@ def whole_ratio(numerator, denominator, what):
     return k
 
 
-def time_dict(ns):
-    return {'sec': int(ns // 1_000_000_000), 'nanosec': int(ns % 1_000_000_000)}
+def time_dict(ns: int) -> dict[str, int]:
+    return {'sec': int(ns // NS_PER_S), 'nanosec': int(ns % NS_PER_S)}
 
 
-def header_dict(ns, frame_id):
+def header_dict(ns: int, frame_id: str) -> dict[str, object]:
     return {'stamp': time_dict(ns), 'frame_id': frame_id}
 
 
@@ -94,30 +101,30 @@ class Template:
                                f'serialised template')
         return int(diff[0])
 
-    def stamp_slot(self, *path):
+    def stamp_slot(self, *path: str) -> int:
         """Offset of a builtin_interfaces/Time (zero in the template) for write_stamp."""
         return self._locate(path, {'sec': _MARK_INT, 'nanosec': _MARK_INT}, 8)
 
-    def float64_slot(self, *path, shape):
+    def float64_slot(self, *path: str, shape: tuple[int, ...]) -> np.ndarray:
         """A writable float64 view of a float64[] field (zeros in the template)."""
         n = int(np.prod(shape))
         offset = self._locate(path, [_MARK_FLOAT] * n, 8 * n)
         return np.ndarray(shape, dtype='<f8', buffer=self.buffer, offset=offset)
 
-    def bytes_as_float64_slot(self, *path, shape):
+    def bytes_as_float64_slot(self, *path: str, shape: tuple[int, ...]) -> np.ndarray:
         """A writable float64 view of a uint8[] field holding little-endian float64s."""
         n = int(np.prod(shape))
         offset = self._locate(path, bytes([_MARK_BYTE]) * (8 * n), 8 * n)
         return np.ndarray(shape, dtype='<f8', buffer=self.buffer, offset=offset)
 
-    def write_stamp(self, offset, ns):
-        _STAMP.pack_into(self.buffer, offset, ns // 1_000_000_000, ns % 1_000_000_000)
+    def write_stamp(self, offset: int, ns: int) -> None:
+        _STAMP.pack_into(self.buffer, offset, ns // NS_PER_S, ns % NS_PER_S)
 
-    def data(self):
+    def data(self) -> bytes:
         return bytes(self.buffer)
 
 
-def string_message(text):
+def string_message(text: str) -> bytes:
     """CDR of a std_msgs/String (rig_info, faults)."""
     return _encode(T.TYPES[T.RIG_INFO], {'data': text})
 
@@ -158,7 +165,7 @@ class StreamBuilder:
                                          'sample_rate / publish_rate (samples per block)')
         self.preview_stride = whole_ratio(self.sample_rate, preview_rate,
                                           'sample_rate / preview_rate (preview decimation)')
-        self.sample_period_ns = whole_ratio(1e9, self.sample_rate,
+        self.sample_period_ns = whole_ratio(NS_PER_S, self.sample_rate,
                                             '1e9 / sample_rate (period in ns)')
         self.layout = T.PointCloudLayout(self.probe_names)
         self._build_templates()
@@ -191,7 +198,7 @@ class StreamBuilder:
             self.keyphasor[rotor] = (template, template.stamp_slot('header', 'stamp'),
                                      template.stamp_slot('time_ref'))
 
-    def messages(self, block, clock=True):
+    def messages(self, block: Block, clock: bool = True) -> list[tuple[str, int, bytes]]:
         """[(topic, ns, CDR bytes)] for a model Block, in publishing order: /clock (if asked),
         displacement and acceleration (the same stamp and samples) at the block's end (ns = the
         sim time after it), then preview, joint states and keyphasor pulses at their stamps.
@@ -226,14 +233,14 @@ class StreamBuilder:
         for r, rotor in enumerate(T.ROTORS):
             template, header, time_ref = self.keyphasor[rotor]
             for t in block.keyphasor[r]:
-                ns = int(round(t * 1e9))
+                ns = int(round(t * NS_PER_S))
                 template.write_stamp(header, ns)
                 template.write_stamp(time_ref, ns)
                 out.append((T.KEYPHASOR[rotor], ns, template.data()))
         return out
 
 
-def rig_info_text(sim, builder, scenario=None):
+def rig_info_text(sim: Simulator, builder: StreamBuilder, scenario: str | None = None) -> str:
     """YAML self-description of the stream (std_msgs/String on ``rig_info``): sample rate,
     probes and the full parameter set, so a recording can be analysed without the config."""
     info = {

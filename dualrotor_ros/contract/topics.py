@@ -4,9 +4,15 @@ Used by the rig node (to build rclpy messages), the offline simulator (to write 
 into a bag without ROS), the recorder (default topic set) and the analysis (to find the data).
 Names are relative so that ``__ns`` and remaps work. Units are SI (REP 103).
 """
+from __future__ import annotations
+
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
+
+from dualrotor_ros.contract.units import NS_PER_S
 
 DISPLACEMENT = 'displacement'                  # sensor_msgs/PointCloud2, one message per block
 DISPLACEMENT_PREVIEW = 'displacement/preview'  # sensor_msgs/JointState, decimated, position in m
@@ -67,21 +73,21 @@ class PointCloudLayout:
     field_names: tuple
 
     @property
-    def point_step(self):
+    def point_step(self) -> int:
         return 8 * len(self.field_names)
 
-    def fields(self):
+    def fields(self) -> list[tuple[str, int, int, int]]:
         """(name, offset, datatype, count) for each PointField."""
         return [(n, 8 * i, POINTFIELD_FLOAT64, 1) for i, n in enumerate(self.field_names)]
 
-    def pack(self, samples):
+    def pack(self, samples: ArrayLike) -> bytes:
         """samples: (n_samples, n_probes) float64 in m -> bytes of the PointCloud2 data field."""
         a = np.ascontiguousarray(samples, dtype='<f8')
         if a.ndim != 2 or a.shape[1] != len(self.field_names):
             raise ValueError(f'expected (n, {len(self.field_names)}) samples, got {a.shape}')
         return a.tobytes()
 
-    def message_dict(self, header, samples):
+    def message_dict(self, header: Mapping[str, object], samples: np.ndarray) -> dict[str, object]:
         """The sensor_msgs/PointCloud2 message (as a dict) of one block: the one builder for
         the rig, the offline simulator, synthetic recordings and the tests."""
         width = len(samples)
@@ -91,16 +97,16 @@ class PointCloudLayout:
                 'is_bigendian': False, 'point_step': self.point_step,
                 'row_step': self.point_step * width, 'data': self.pack(samples), 'is_dense': True}
 
-    def unpack(self, data, width):
+    def unpack(self, data: bytes, width: int) -> np.ndarray:
         """bytes of a PointCloud2 data field -> (width, n_probes) float64 array (a view)."""
         return np.frombuffer(data, dtype='<f8').reshape(width, len(self.field_names))
 
 
-def split_stamp(t_s):
+def split_stamp(t_s: float) -> tuple[int, int]:
     """Sim time in s -> (sec, nanosec) of a builtin_interfaces/Time, rounded to the nanosecond."""
-    ns = int(round(t_s * 1e9))
-    return ns // 1_000_000_000, ns % 1_000_000_000
+    ns = int(round(t_s * NS_PER_S))
+    return ns // NS_PER_S, ns % NS_PER_S
 
 
-def stamp_to_ns(sec, nanosec):
-    return int(sec) * 1_000_000_000 + int(nanosec)
+def stamp_to_ns(sec: int, nanosec: int) -> int:
+    return int(sec) * NS_PER_S + int(nanosec)

@@ -21,3 +21,15 @@ def test_length_conversions():
     assert units.um_to_m(40.0) == pytest.approx(4e-5, rel=1e-15)
     assert units.UM_PER_M * units.M_PER_UM == pytest.approx(1.0, rel=1e-15)
     assert units.RAD_S_PER_RPM * units.RPM_PER_RAD_S == pytest.approx(1.0, rel=1e-15)
+
+
+def test_turn_and_time_conversions():
+    # one turn is 2 pi rad: 1 Hz = 60 r/min = 2 pi rad/s
+    assert units.RAD_PER_TURN == pytest.approx(units.RPM_PER_HZ * units.RAD_S_PER_RPM, rel=1e-15)
+    assert 3.0 * units.RAD_PER_TURN == pytest.approx(6 * math.pi, rel=1e-15)
+    # 1 s = 10^9 ns, kept an int so that stamp arithmetic (divmod) stays exact
+    assert type(units.NS_PER_S) is int and units.NS_PER_S == 10 ** 9
+    assert divmod(int(round(1.5 * units.NS_PER_S)), units.NS_PER_S) == (1, 500_000_000)
+    assert units.S_PER_NS * units.NS_PER_S == pytest.approx(1.0, rel=1e-15)
+    # 1 µm = 1000 nm
+    assert units.NM_PER_M == pytest.approx(1000.0 * units.UM_PER_M, rel=1e-15)
