@@ -30,10 +30,15 @@ An inner-race defect of a ring loaded from a fixed direction is amplitude-modula
 ring's speed (sidebands BPF_i +- k f_i); likewise an outer-race defect on a turning outer ring
 (bearing 3) at f_o, and a ball defect at the cage speed.
 """
-import math
+from __future__ import annotations
+
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+from dualrotor_ros.contract.units import RAD_PER_TURN
 
 BEARINGS = (1, 2, 3, 4)
 # (inner ring, outer ring) carriers: 'I', 'II' or None (fixed in space).
@@ -49,14 +54,21 @@ BALL_EXPONENT = 1.5          # Hertz point contact; 10/9 is the roller's line co
 ROLLER_POINT_DEFLECTION = 0.1e-6
 
 
-def contact_stiffness(params, b):
+if TYPE_CHECKING:
+    from .parameters import ModelParameters
+
+    # A validated set, or the plain {name: value} of a recording's rig_info.
+    Params = ModelParameters | Mapping[str, float]
+
+
+def contact_stiffness(params: Params, b: int) -> float:
     """The stiffness of bearing b's contact law: ball (N/m^1.5) or roller (N/m^(10/9))."""
     if params[f'bearing_{b}.contact_exponent'] == BALL_EXPONENT:
         return params[f'bearing_{b}.contact_stiffness']
     return params[f'bearing_{b}.roller_contact_stiffness']
 
 
-def cage_fractions(params, b):
+def cage_fractions(params: Params, b: int) -> tuple[float, float]:
     """(k_I, k_II) with d(cage angle) = k_I dPhi_I + k_II dPhi_II, Phi the rotor angles as the
     drive turns them (magnitudes): the cage turns at (r_i w_inner ring + r_o w_outer ring) /
     (r_i + r_o), rotor II's rings with the sign of ``drive.outer_direction``."""
@@ -70,7 +82,7 @@ def cage_fractions(params, b):
     return share['I'], _param(params, 'drive.outer_direction', 1) * share['II']
 
 
-def element_force(cb, n, d):
+def element_force(cb: float, n: float, d: float | np.ndarray) -> float | np.ndarray:
     """Element force C d^n (ball) or the roller's 10/9 law continued below d0, for d >= 0."""
     if n == BALL_EXPONENT:
         return cb * d ** 1.5
@@ -80,7 +92,7 @@ def element_force(cb, n, d):
     return np.where(d < d0, point, cb * d ** (10 / 9))
 
 
-def element_stiffness(cb, n, d):
+def element_stiffness(cb: float, n: float, d: float | np.ndarray) -> float | np.ndarray:
     """d(force)/d(deflection) of one element, d >= 0 (0 out of contact)."""
     if n == BALL_EXPONENT:
         return 1.5 * cb * np.sqrt(d)
@@ -110,21 +122,21 @@ class BearingFrequencies:
     vc_hz: float
 
     @property
-    def ball_hz(self):
+    def ball_hz(self) -> float:
         """A ball defect strikes inner and outer race once each per spin turn: 2 BSF."""
         return 2.0 * self.bsf_hz
 
-    def lines(self):
+    def lines(self) -> dict[str, float]:
         """{line name: Hz} for the defect and cage lines (LINES order)."""
         return {'cage': abs(self.cage_hz), 'bpfi': self.bpfi_hz, 'bpfo': self.bpfo_hz,
                 'bsf': self.bsf_hz, 'ball': self.ball_hz, 'vc': self.vc_hz}
 
-    def modulation_hz(self, line):
+    def modulation_hz(self, line: str) -> float:
         """The speed that amplitude-modulates a defect's impacts (sideband spacing), Hz."""
         return {'bpfi': abs(self.inner_ring_hz), 'bpfo': abs(self.outer_ring_hz),
                 'ball': abs(self.cage_hz), 'bsf': abs(self.cage_hz)}.get(line, 0.0)
 
-    def as_dict(self):
+    def as_dict(self) -> dict[str, float]:
         d = {'bearing': self.bearing, 'n_balls': self.n_balls,
              'inner_ring_hz': self.inner_ring_hz, 'outer_ring_hz': self.outer_ring_hz}
         d.update({f'{k}_hz': v for k, v in self.lines().items()})
@@ -139,14 +151,16 @@ def _param(params, name, default):
         return default
 
 
-def rotor_frequencies(params, inner_speed_rad_s, outer_speed_rad_s):
+def rotor_frequencies(params: Params, inner_speed_rad_s: float,
+                      outer_speed_rad_s: float) -> tuple[float, float]:
     """Signed shaft frequencies (Hz) of rotors I and II; rotor II's sign from the direction."""
     direction = _param(params, 'drive.outer_direction', 1)
     sign = -1.0 if direction < 0 else 1.0
-    return (inner_speed_rad_s / (2 * math.pi), sign * outer_speed_rad_s / (2 * math.pi))
+    return (inner_speed_rad_s / RAD_PER_TURN, sign * outer_speed_rad_s / RAD_PER_TURN)
 
 
-def bearing_frequencies(params, bearing, inner_speed_rad_s, outer_speed_rad_s):
+def bearing_frequencies(params: Params, bearing: int, inner_speed_rad_s: float,
+                        outer_speed_rad_s: float) -> BearingFrequencies:
     """BearingFrequencies of ``bearing`` (1..4) at the given drive speeds (rad/s)."""
     if bearing not in RINGS:
         raise ValueError(f'bearing must be one of {BEARINGS}, got {bearing!r}')
@@ -165,7 +179,8 @@ def bearing_frequencies(params, bearing, inner_speed_rad_s, outer_speed_rad_s):
                               nb * abs(f_o - f_c), bsf, nb * abs(f_c))
 
 
-def all_bearing_frequencies(params, inner_speed_rad_s, outer_speed_rad_s):
+def all_bearing_frequencies(params: Params, inner_speed_rad_s: float,
+                            outer_speed_rad_s: float) -> dict[int, BearingFrequencies]:
     """{bearing: BearingFrequencies} for the four bearings."""
     return {b: bearing_frequencies(params, b, inner_speed_rad_s, outer_speed_rad_s)
             for b in BEARINGS}

@@ -11,11 +11,19 @@ all use this module, so the fault parameter set and the ground-truth format live
 - ``load_schedule``: a validated YAML fault schedule (steps at a time, linear ramps expanded to
   steps), with ``due(t0, t1)`` giving what takes effect in a time window.
 """
+from __future__ import annotations
+
 import math
+import os
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
 
 import yaml
 
 from dualrotor_ros.model.parameters import PARAMETER_SPECS, ParameterError, check_value, read_yaml
+
+if TYPE_CHECKING:
+    from dualrotor_ros.model.parameters import ModelParameters
 
 FAULTS_SCHEMA = 'dualrotor_ros/faults'
 FAULTS_VERSION = 1
@@ -52,16 +60,16 @@ class ScheduleError(ValueError):
     """A fault schedule that cannot be used (one line, naming the file and the entry)."""
 
 
-def is_fault_parameter(name):
+def is_fault_parameter(name: str) -> bool:
     return name in _FAULT_SET
 
 
-def available_fault_parameters():
+def available_fault_parameters() -> tuple[str, ...]:
     """The fault parameters the model declares (all of them once the fault physics is in)."""
     return tuple(k for k in FAULT_PARAMETERS if k in PARAMETER_SPECS)
 
 
-def active_faults(state):
+def active_faults(state: Mapping[str, float]) -> list[str]:
     """Short descriptions of what is not healthy in a fault state {name: value}.
 
     Unbalance and clearances are always present on a real machine: they appear in the change
@@ -120,7 +128,7 @@ class FaultLog:
         self.changes = []
         self.scenario = scenario if scenario is not None else getattr(params, 'scenario', None)
 
-    def record(self, changes, time_s):
+    def record(self, changes: Mapping[str, float], time_s: float) -> list[dict[str, Any]]:
         """Note the changes that took effect at sim time ``time_s``; returns those recorded.
 
         Non-fault parameters and values equal to the current state are ignored.
@@ -142,7 +150,7 @@ class FaultLog:
             self.state[name] = new
         return recorded
 
-    def as_dict(self):
+    def as_dict(self) -> dict[str, Any]:
         return {
             'schema': FAULTS_SCHEMA,
             'version': FAULTS_VERSION,
@@ -153,13 +161,13 @@ class FaultLog:
             'changes': [dict(c) for c in self.changes],
         }
 
-    def text(self):
+    def text(self) -> str:
         """YAML of the ``faults`` topic (std_msgs/String)."""
         return yaml.safe_dump(self.as_dict(), sort_keys=False, default_flow_style=False,
                               width=100)
 
 
-def parse_fault_text(text):
+def parse_fault_text(text: str) -> dict[str, Any]:
     """The ground truth back from the ``faults`` topic's YAML; ValueError if it is not one."""
     try:
         data = yaml.safe_load(text)
@@ -192,14 +200,14 @@ class Schedule:
         return len(self.steps)
 
     @property
-    def parameters(self):
+    def parameters(self) -> list[str]:
         return sorted({k for _, ch in self.steps for k in ch})
 
     @property
-    def end_s(self):
+    def end_s(self) -> float:
         return self.steps[-1][0] if self.steps else 0.0
 
-    def due(self, t0_s, t1_s):
+    def due(self, t0_s: float, t1_s: float) -> list[tuple[float, dict[str, float]]]:
         """Steps with t0_s <= time < t1_s, in time order: [(time_s, {param: value})]."""
         return [(t, dict(ch)) for t, ch in self.steps if t0_s <= t < t1_s]
 
@@ -310,7 +318,7 @@ def _expand(i, entry, default_every, src):
     raise ScheduleError(f'{where}: expected a step (at, set) or a ramp (from, to, every, ramp)')
 
 
-def load_schedule(path, params=None):
+def load_schedule(path: str | os.PathLike, params: ModelParameters | None = None) -> Schedule:
     """Read and validate a YAML fault schedule; returns a ``Schedule``.
 
     Format (times are sim time in s, values SI)::

@@ -5,6 +5,8 @@ pip's isolated build environment. ``python -m dualrotor_ros.model.kernel_build D
 the library of a model folder in place (benchmarks/bench_kernel_ab.py uses it for other
 revisions; a developer who edits csrc/ reinstalls with ``bash scripts/setup.sh``).
 """
+from __future__ import annotations
+
 import hashlib
 import os
 import shlex
@@ -22,13 +24,13 @@ COMPILE_FLAGS = ('-O3', '-fno-math-errno', '-fno-trapping-math', '-fno-signed-ze
                  '-fvisibility=hidden', '-std=c11')
 
 
-def source_files(model_dir=HERE):
+def source_files(model_dir: str = HERE) -> list[str]:
     folder = os.path.join(model_dir, 'csrc')
     return sorted(os.path.join(folder, n) for n in os.listdir(folder)
                   if n.endswith(('.c', '.h')))
 
 
-def source_hash(model_dir=HERE):
+def source_hash(model_dir: str = HERE) -> str:
     """sha256 over the kernel's sources (names and bytes) and the compile flags."""
     h = hashlib.sha256(' '.join(COMPILE_FLAGS).encode())
     for path in source_files(model_dir):
@@ -38,15 +40,15 @@ def source_hash(model_dir=HERE):
     return h.hexdigest()
 
 
-def define_macros(model_dir=HERE):
+def define_macros(model_dir: str = HERE) -> list[tuple[str, str]]:
     return [('DR_SOURCE_HASH', '"%s"' % source_hash(model_dir))]
 
 
-def library_name():
+def library_name() -> str:
     return '_kernel' + sysconfig.get_config_var('EXT_SUFFIX')
 
 
-def build_in_place(model_dir=HERE, compiler=None):
+def build_in_place(model_dir: str = HERE, compiler: str | None = None) -> str:
     """Compile csrc/ of ``model_dir`` into ``model_dir/_kernel<EXT_SUFFIX>`` with the C compiler
     Python was built with (CC); returns the library's path."""
     cc = shlex.split(compiler or os.environ.get('CC') or sysconfig.get_config_var('CC') or 'cc')

@@ -10,11 +10,15 @@ block stepping, probes, keyphasor events, the exported API). Nothing allocates i
 ``BlockKernel`` describes a simulator's arrays to the library once, and every block is a single
 foreign call that releases the GIL (ctypes does), so the ROS node's threads run meanwhile.
 """
+from __future__ import annotations
+
 import ctypes
 import math
 import os
+from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import layout as L
 from . import kernel_build
@@ -30,7 +34,7 @@ _REBUILD = ('rebuild it with `bash scripts/setup.sh` (or `pip install -e .` / `c
             'in the package folder)')
 
 
-def load_library(path, sources=None):
+def load_library(path: str, sources: str | None = None) -> ctypes.CDLL:
     """The kernel library at ``path``, its signatures declared; with ``sources`` (a model
     folder holding csrc/) it must have been built from exactly those sources."""
     if not os.path.isfile(path):
@@ -157,7 +161,7 @@ class BlockKernel:
         self.max_samples = n
         self._ref = ctypes.byref(self._block)
 
-    def advance(self, n_samples, faults):
+    def advance(self, n_samples: int, faults: bool) -> int:
         """Step n_samples samples (with the race-defect and rub terms if ``faults``); returns
         the samples completed (fewer after a divergence, see the status array)."""
         if not 0 < n_samples <= self.max_samples:
@@ -166,7 +170,7 @@ class BlockKernel:
         return fn(self._ref, n_samples)
 
 
-def faults_active(P, B):
+def faults_active(P: np.ndarray, B: np.ndarray) -> bool:
     """Whether a race defect or a rub contact is switched on (the fault kernel is needed)."""
     return bool(np.any(B[:, L.B_DEFECT] > 0.0)
                 or any(P[base + L.R_K] > 0.0 for base in L.RUB_BASES))
@@ -195,7 +199,10 @@ def _forces(z, cosv, sinv, ga, wI, wII, wdI, wdII, P, B, faults, out, loads):
     loads[:L.N_BEARINGS] = qb
 
 
-def generalized_forces(z, cosv, sinv, wI, wII, wdI, wdII, P, B, out, loads):
+def generalized_forces(z: ArrayLike, cosv: Sequence[float] | np.ndarray,
+                       sinv: Sequence[float] | np.ndarray, wI: float, wII: float, wdI: float,
+                       wdII: float, P: ArrayLike, B: ArrayLike, out: np.ndarray,
+                       loads: np.ndarray) -> None:
     """Q (into ``out``) and ball loads for Python callers (statics, tests).
 
     cosv/sinv: of [psi_I, psi_II, cage_1..cage_4]; speeds signed about +z; the rings at their
@@ -208,7 +215,9 @@ def generalized_forces(z, cosv, sinv, wI, wII, wdI, wdII, P, B, out, loads):
         _forces(z, cosv, sinv, np.zeros(L.N_TRIG), wI, wII, wdI, wdII, P, B, False, out, loads)
 
 
-def generalized_forces_at(z, angles, wI, wII, wdI, wdII, P, B, out, loads):
+def generalized_forces_at(z: ArrayLike, angles: ArrayLike, wI: float, wII: float, wdI: float,
+                          wdII: float, P: ArrayLike, B: ArrayLike, out: np.ndarray,
+                          loads: np.ndarray) -> None:
     """Q and ball loads at given angles: [psi_I, psi_II, cage_1..cage_4, ring I, ring II].
 
     All angles and speeds signed about +z (physical), every fault included; for tests.
@@ -219,7 +228,8 @@ def generalized_forces_at(z, angles, wI, wII, wdI, wdII, P, B, out, loads):
             loads)
 
 
-def bearing_force(dx, dy, cos0, sin0, row):
+def bearing_force(dx: float, dy: float, cos0: float, sin0: float,
+                  row: ArrayLike) -> tuple[float, float, float]:
     """(Fx, Fy, total ball load) of one bearing, ``row`` its line of the bearing table, for
     Delta = (dx, dy) and ball 1 at the cage angle whose cos/sin are given."""
     row = np.ascontiguousarray(row, dtype=np.float64)

@@ -56,9 +56,9 @@ STATUS_OK = 0
 STATUS_DIVERGED = 1
 
 
-def dof_index(name):
+def dof_index(name: str) -> int:
     return DOF_NAMES.index(name)
 
 
-def zeros_state():
+def zeros_state() -> np.ndarray:
     return np.zeros(N_STATE)

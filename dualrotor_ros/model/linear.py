@@ -8,7 +8,10 @@ gyroscopic matrix with its spin about -z. Race defects and rub contacts are loca
 intermittent and stay out of the linear model; support offsets move the equilibrium about
 which it is taken.
 """
+from __future__ import annotations
+
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy import linalg, optimize
@@ -16,10 +19,14 @@ from scipy import linalg, optimize
 from . import layout as L
 from .bearing import contact_stiffness, element_stiffness
 from .statics import static_equilibrium
-from dualrotor_ros.contract.units import RAD_S_PER_RPM as RPM
+from dualrotor_ros.contract.units import RAD_PER_TURN, RAD_S_PER_RPM as RPM
+
+if TYPE_CHECKING:
+    from .parameters import ModelParameters
 
 
-def bearing_tangent_stiffness(params, b, delta, n_cage=64):
+def bearing_tangent_stiffness(params: ModelParameters, b: int, delta: np.ndarray,
+                              n_cage: int = 64) -> np.ndarray:
     """2x2 tangent stiffness of bearing b at deflection delta, averaged over the cage angle."""
     nb = params[f'bearing_{b}.n_balls']
     cb = contact_stiffness(params, b)
@@ -65,7 +72,7 @@ class Linearisation:
     jp: tuple                    # polar inertias (rotor I, II)
     outer_direction: int = 1     # +1 co-rotating, -1 counter-rotating rotor II
 
-    def gyroscopic(self, omega_inner, omega_outer):
+    def gyroscopic(self, omega_inner: float, omega_outer: float) -> np.ndarray:
         """G of M q'' + (C + G) q' + K q = 0 for the speed magnitudes; spin about +z signed."""
         G = np.zeros((L.N_DOF, L.N_DOF))
         rotors = (((2, 3), self.jp[0], omega_inner),
@@ -75,17 +82,19 @@ class Linearisation:
             G[iy, ix] = -jp * w
         return G
 
-    def natural_frequencies(self, omega_inner=0.0, omega_outer=0.0):
+    def natural_frequencies(self, omega_inner: float = 0.0,
+                            omega_outer: float = 0.0) -> np.ndarray:
         """Undamped natural frequencies (Hz, ascending) with gyroscopics."""
         n = L.N_DOF
         Minv = np.diag(1.0 / np.diag(self.M))
         A = np.block([[np.zeros((n, n)), np.eye(n)],
                       [-Minv @ self.K, -Minv @ self.gyroscopic(omega_inner, omega_outer)]])
         lam = linalg.eigvals(A)
-        f = np.sort(np.abs(lam.imag[lam.imag > 0])) / (2 * np.pi)
+        f = np.sort(np.abs(lam.imag[lam.imag > 0])) / RAD_PER_TURN
         return f
 
-    def damped_modes(self, omega_inner=0.0, omega_outer=0.0):
+    def damped_modes(self, omega_inner: float = 0.0, omega_outer: float = 0.0
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(frequency Hz, decay rate 1/s, damping ratio) of the damped modes, by frequency."""
         n = L.N_DOF
         Minv = np.diag(1.0 / np.diag(self.M))
@@ -96,13 +105,14 @@ class Linearisation:
         lam = lam[lam.imag > 0]
         order = np.argsort(lam.imag)
         lam = lam[order]
-        return lam.imag / (2 * np.pi), -lam.real, -lam.real / np.abs(lam)
+        return lam.imag / RAD_PER_TURN, -lam.real, -lam.real / np.abs(lam)
 
-    def critical_speeds(self, excited='inner', ratio=1.2, speed_max=12000 * RPM, n_grid=400):
+    def critical_speeds(self, excited: str = 'inner', ratio: float = 1.2,
+                        speed_max: float = 12000 * RPM, n_grid: int = 400) -> np.ndarray:
         """Speeds (rad/s of the exciting rotor) where a natural frequency meets its 1X line."""
         def mismatch(w, k):
             wi, wo = (w, ratio * w) if excited == 'inner' else (w / ratio, w)
-            return 2 * np.pi * self.natural_frequencies(wi, wo)[k] - w
+            return RAD_PER_TURN * self.natural_frequencies(wi, wo)[k] - w
 
         grid = np.linspace(1.0, speed_max, n_grid)
         found = []
@@ -114,7 +124,7 @@ class Linearisation:
         return np.array(sorted(found))
 
 
-def linearise(params, n_cage=64):
+def linearise(params: ModelParameters, n_cage: int = 64) -> Linearisation:
     """Tangent M, K, C at the static equilibrium (docs/model.md §8.2)."""
     q0 = static_equilibrium(params)
     T = _bearing_kinematics(params)

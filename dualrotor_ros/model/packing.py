@@ -1,14 +1,20 @@
 """Packing a parameter set into the compiled kernel's arrays (layout.py order): the scalar
 vector P, the bearing table B and the mass vector of the 14 DOF."""
+from __future__ import annotations
+
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import layout as L
 from .bearing import cage_fractions, contact_stiffness
 
+if TYPE_CHECKING:
+    from .parameters import ModelParameters
 
-def scalar_vector(params):
+
+def scalar_vector(params: ModelParameters) -> np.ndarray:
     """The kernel's parameter vector P (layout.py order)."""
     v = params
     P = np.zeros(L.N_P)
@@ -47,7 +53,7 @@ def scalar_vector(params):
     return P
 
 
-def bearing_table(params, freeze_cage=False):
+def bearing_table(params: ModelParameters, freeze_cage: bool = False) -> np.ndarray:
     """The kernel's bearing table B (4 x N_B_COLS).
 
     Cage speed (r_i w_i + r_o w_o)/(r_i + r_o): bearings 1, 2 have the inner ring on rotor I
@@ -81,7 +87,7 @@ def bearing_table(params, freeze_cage=False):
     return B
 
 
-def mass_vector(params):
+def mass_vector(params: ModelParameters) -> np.ndarray:
     v = params
     return np.array([
         v['rotor_inner.mass'], v['rotor_inner.mass'],

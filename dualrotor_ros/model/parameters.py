@@ -8,6 +8,8 @@ Everything is SI. Anything unknown, non-finite or out of range is refused with a
 The specs (keys, units, ranges) are in ``specs``, the packing into the kernel's arrays in
 ``packing``; this module loads, validates and holds a set.
 """
+from __future__ import annotations
+
 import copy
 import math
 import os
@@ -15,8 +17,13 @@ import re
 import site
 import sys
 import warnings
+from collections.abc import Mapping
+from typing import Any
 
+import numpy as np
 import yaml
+
+from dualrotor_ros.contract.units import NS_PER_S, RAD_PER_TURN
 
 from . import packing
 from .bearing import BODIES, contact_stiffness
@@ -32,7 +39,7 @@ __all__ = ['BETA_REFERENCE_ECCENTRICITY', 'MIN_STEPS_PER_PERIOD', 'ModelParamete
 BETA_REFERENCE_ECCENTRICITY = 50e-6   # m, the e in beta = alpha e^2 / (k + alpha e^2) [P]
 
 
-def config_dir():
+def config_dir() -> str:
     """The package's config/ folder, found without any ROS import.
 
     Looked for, in this order: ``<prefix>/share/dualrotor_ros/config`` for every prefix on
@@ -65,7 +72,7 @@ def _flatten(tree, prefix=''):
     return flat
 
 
-def cubic_stiffness_from_beta(beta, stiffness):
+def cubic_stiffness_from_beta(beta: float, stiffness: float) -> float:
     """alpha = beta k / ((1 - beta) e^2), docs/model.md §4."""
     if not (0.0 <= beta < 1.0):
         raise ParameterError(f"support_beta = {beta!r} is outside the allowed range [0, 1)")
@@ -76,7 +83,7 @@ RK4_STABILITY = 2.0 * math.sqrt(2.0)   # |lambda dt| limit of classical RK4 on t
 MIN_STEPS_PER_PERIOD = 20               # of the stiffest contact mode, for an accurate RK4 step
 
 
-def stiffest_contact(values):
+def stiffest_contact(values: Mapping[str, float]) -> tuple[float, str]:
     """(omega_max in rad/s, description): an upper estimate of the highest contact frequency.
 
     Per bearing, the radial tangent stiffness at a load Q with every element of the half ring
@@ -99,7 +106,7 @@ def stiffest_contact(values):
         m_a, m_b = (v[f'{body}.mass'] for body in BODIES[b])
         omega = 2.0 * math.sqrt(k * (1.0 / m_a + 1.0 / m_b))
         if omega > worst:
-            worst, where = omega, f'bearing_{b}, about {omega / (2 * math.pi):.0f} Hz'
+            worst, where = omega, f'bearing_{b}, about {omega / RAD_PER_TURN:.0f} Hz'
     return worst, where
 
 
@@ -122,7 +129,7 @@ class ModelParameters:
                 f"simulation.sample_rate = {v['simulation.sample_rate']:g} Hz does not divide the "
                 f"step rate 1/dt = {1.0 / v['simulation.dt']:g} Hz; choose a sample rate of "
                 f"1/(dt k) for a whole k >= 1")
-        dt_ns = v['simulation.dt'] * 1e9
+        dt_ns = v['simulation.dt'] * NS_PER_S
         if abs(dt_ns - round(dt_ns)) > 1e-6:
             raise ParameterError(f"simulation.dt = {v['simulation.dt']!r} s must be a whole "
                                  f"number of nanoseconds (ROS time resolution)")
@@ -156,35 +163,35 @@ class ModelParameters:
     def __getitem__(self, name):
         return self._values[name]
 
-    def as_dict(self):
+    def as_dict(self) -> dict[str, float]:
         return dict(self._values)
 
-    def with_values(self, **dotted):
+    def with_values(self, **dotted: float) -> ModelParameters:
         """A new set with some values replaced (dotted names given with '__' for '.')."""
         return self.replace({k.replace('__', '.'): v for k, v in dotted.items()})
 
-    def replace(self, changes):
+    def replace(self, changes: Mapping[str, float]) -> ModelParameters:
         values = dict(self._values)
         values.update(_expand_shorthands(changes, values))
         return ModelParameters(values, scenario=self.scenario)
 
     @property
-    def steps_per_sample(self):
+    def steps_per_sample(self) -> int:
         return int(round(1.0 / (self['simulation.dt'] * self['simulation.sample_rate'])))
 
-    def scalar_vector(self):
+    def scalar_vector(self) -> np.ndarray:
         """The kernel's parameter vector P (layout.py order)."""
         return packing.scalar_vector(self)
 
-    def bearing_table(self, freeze_cage=False):
+    def bearing_table(self, freeze_cage: bool = False) -> np.ndarray:
         """The kernel's bearing table B (4 x N_B_COLS); see ``packing.bearing_table``."""
         return packing.bearing_table(self, freeze_cage)
 
-    def contact_stiffness(self, b):
+    def contact_stiffness(self, b: int) -> float:
         """The stiffness of bearing b's force law: ball (N/m^1.5) or roller (N/m^(10/9))."""
         return contact_stiffness(self, b)
 
-    def mass_vector(self):
+    def mass_vector(self) -> np.ndarray:
         return packing.mass_vector(self)
 
 
@@ -216,7 +223,7 @@ _Loader.add_implicit_resolver(
     list('-+0123456789.'))
 
 
-def read_yaml(path):
+def read_yaml(path: str | os.PathLike) -> dict[str, Any]:
     """Read a YAML mapping with YAML 1.2 floats; ParameterError on any problem."""
     try:
         with open(path) as f:
@@ -230,7 +237,7 @@ def read_yaml(path):
     return data
 
 
-def load_scenarios(path=None):
+def load_scenarios(path: str | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
     path = path or os.path.join(config_dir(), 'scenarios.yaml')
     data = read_yaml(path)
     unknown = set(data) - {'scenarios', 'sweeps'}
@@ -239,11 +246,13 @@ def load_scenarios(path=None):
     return data.get('scenarios', {}), data.get('sweeps', {})
 
 
-def scenario_names():
+def scenario_names() -> list[str]:
     return list(load_scenarios()[0])
 
 
-def load_parameters(scenario='S2', overrides=None, model_file=None, scenario_file=None):
+def load_parameters(scenario: str | None = 'S2', overrides: Mapping[str, Any] | None = None,
+                    model_file: str | None = None,
+                    scenario_file: str | None = None) -> ModelParameters:
     """Load the default set, apply a named scenario overlay, then explicit overrides."""
     model_file = model_file or os.path.join(config_dir(), 'model.yaml')
     data = read_yaml(model_file)

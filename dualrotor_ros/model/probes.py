@@ -5,14 +5,22 @@ its measuring direction (angle from +x towards +y, so 0 = X horizontal, pi/2 = Y
 u(a) = (x + a thy, y - a thx) with a = z - z_G (docs/model.md §2). A probe on a pedestal reads the
 housing displacement. Axial stations are measured from bearing 1 (docs/model.md §1 layout).
 """
+from __future__ import annotations
+
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import layout as L
 
 BODIES = ('inner', 'outer', 'pedestal_1', 'pedestal_2', 'pedestal_4')
+
+
+if TYPE_CHECKING:
+    from .parameters import ModelParameters
 
 
 class ProbeError(ValueError):
@@ -27,13 +35,13 @@ class Probe:
     axial_position: float = 0.0  # m from bearing 1 (rotors only)
 
 
-def rotor_centre_stations(params):
+def rotor_centre_stations(params: ModelParameters) -> dict[str, float]:
     """Axial stations (m from bearing 1) of the two rotors' centres of mass."""
     z_gi = params['layout.l1']
     return {'inner': z_gi, 'outer': z_gi - params['layout.l3'] - params['layout.l5']}
 
 
-def default_probes(params):
+def default_probes(params: ModelParameters) -> tuple[Probe, ...]:
     """X and Y probes at the inner-rotor disk, the outer rotor and each pedestal."""
     z = rotor_centre_stations(params)
     x, y = 0.0, math.pi / 2
@@ -48,7 +56,7 @@ def default_probes(params):
     )
 
 
-def readout_matrix(probes, params):
+def readout_matrix(probes: Sequence[Probe], params: ModelParameters) -> np.ndarray:
     """W (n_probes x 14) with probe readings = W @ q."""
     names = [p.name for p in probes]
     if len(set(names)) != len(names):

@@ -5,13 +5,20 @@ time) so that the two implementations check each other, faults included (race de
 contacts, support offsets, counter-rotation; docs/faults.md). This is also the baseline a user
 would otherwise write, which ``dualrotor bench`` times against the kernel.
 """
+from __future__ import annotations
+
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.integrate import solve_ivp
 
 from . import layout as L
 from .bearing import RINGS, contact_stiffness, element_force
+
+if TYPE_CHECKING:
+    from scipy.optimize import OptimizeResult   # solve_ivp returns this subclass
 
 
 @dataclass(frozen=True)
@@ -58,17 +65,17 @@ class ReferenceModel:
                             ('clearance', 'stiffness', 'friction', 'damping', 'radius')}
                      for name in ('rub_inner', 'rub_outer', 'rub_shafts')}
 
-    def ring_angles(self, t):
+    def ring_angles(self, t: float) -> dict[str | None, float]:
         """Signed angles (about +z) of rotor I and rotor II at time t."""
         phi, _, _ = self.speed(t)
         return {'I': phi[0], 'II': self.direction * phi[1], None: 0.0}
 
-    def ring_speeds(self, t):
+    def ring_speeds(self, t: float) -> dict[str | None, float]:
         _, w, _ = self.speed(t)
         return {'I': w[0], 'II': self.direction * w[1], None: 0.0}
 
     # -- pieces ----------------------------------------------------------------------------
-    def deltas(self, q):
+    def deltas(self, q: np.ndarray) -> np.ndarray:
         """Delta_b (4 x 2): journal minus housing (docs/model.md §2)."""
         p = self.p
         l1, l2, l3, l4, l5 = (p[f'layout.l{i}'] for i in range(1, 6))
@@ -81,14 +88,14 @@ class ReferenceModel:
         return np.array([uI(-l1) - q[8:10], uI(l2) - q[10:12], uI(-l3) - uII(l5),
                          uII(-l4) - q[12:14]])
 
-    def cage_speeds(self, t):
+    def cage_speeds(self, t: float) -> np.ndarray:
         if self.freeze_cage:
             return np.zeros(4)
         w = self.ring_speeds(t)
         return np.array([(bb['ri'] * w[bb['rings'][0]] + bb['ro'] * w[bb['rings'][1]])
                          / (bb['ri'] + bb['ro']) for bb in self.bearings])
 
-    def cage_angles(self, t):
+    def cage_angles(self, t: float) -> np.ndarray:
         phases = np.array([bb['phase'] for bb in self.bearings])
         if self.freeze_cage:
             return phases
@@ -96,7 +103,8 @@ class ReferenceModel:
         return phases + np.array([(bb['ri'] * a[bb['rings'][0]] + bb['ro'] * a[bb['rings'][1]])
                                   / (bb['ri'] + bb['ro']) for bb in self.bearings])
 
-    def ball_deflections(self, b, delta, cage, t=0.0):
+    def ball_deflections(self, b: int, delta: np.ndarray, cage: float,
+                         t: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """Contact deflections [delta_j]_+ of bearing b's balls and their angles.
 
         A ball inside a race defect (the arc turning with its ring) loses the local depth,
@@ -113,7 +121,7 @@ class ReferenceModel:
                 d = d - np.where(inside, depth * np.cos(np.pi * phi / width), 0.0)
         return np.maximum(d, 0.0), th
 
-    def bearing_forces(self, q, t):
+    def bearing_forces(self, q: np.ndarray, t: float) -> np.ndarray:
         """Force of each bearing on its inner-ring body (4 x 2), N."""
         D = self.deltas(q)
         cages = self.cage_angles(t)
@@ -124,7 +132,7 @@ class ReferenceModel:
             F[b] = -np.sum(f * np.cos(th)), -np.sum(f * np.sin(th))
         return F
 
-    def rub_forces(self, t, q, qd):
+    def rub_forces(self, t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """Rub contact forces: on rotor I and II at their centres, and rotor I vs II (3 x 2)."""
         p = self.p
         l3, l5 = p['layout.l3'], p['layout.l5']
@@ -148,7 +156,7 @@ class ReferenceModel:
             out[k] = -fn * n - c['friction'] * fn * np.tanh(slip / 0.01) * tang
         return out
 
-    def forces(self, t, q, qd):
+    def forces(self, t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """Generalised forces M qdd = Q(t, q, qd)."""
         p = self.p
         l1, l2, l3, l4, l5 = (p[f'layout.l{i}'] for i in range(1, 6))
@@ -191,12 +199,12 @@ class ReferenceModel:
             Q[9 + 2 * k] -= p[f'pedestal_{pid}.mass'] * g
         return Q
 
-    def rhs(self, t, z):
+    def rhs(self, t: float, z: np.ndarray) -> np.ndarray:
         q, qd = z[:L.N_DOF], z[L.N_DOF:]
         return np.concatenate([qd, self.forces(t, q, qd) / self.mass])
 
     # -- energy (docs/model.md §5, §8.4; fault-free) ------------------------------------------
-    def energy(self, t, z):
+    def energy(self, t: float, z: np.ndarray) -> float:
         """Kinetic + support + contact + gravity potential energy, J (origin = zero)."""
         p = self.p
         q, qd = z[:L.N_DOF], z[L.N_DOF:]
@@ -214,7 +222,7 @@ class ReferenceModel:
         masses = self.mass[[1, 5, 9, 11, 13]]
         return E + p['gravity'] * np.sum(masses * heights)
 
-    def vc_power(self, t, z):
+    def vc_power(self, t: float, z: np.ndarray) -> float:
         """Work rate of the turning cages on the system (docs/model.md §5), W."""
         q = z[:L.N_DOF]
         D = self.deltas(q)
@@ -229,7 +237,9 @@ class ReferenceModel:
         return power
 
 
-def solve_reference(model, z0, t_end, t_eval=None, rtol=1e-11, atol=1e-14, method='DOP853'):
+def solve_reference(model: ReferenceModel, z0: ArrayLike, t_end: float,
+                    t_eval: ArrayLike | None = None, rtol: float = 1e-11, atol: float = 1e-14,
+                    method: str = 'DOP853') -> OptimizeResult:
     """Integrate the NumPy model with scipy's adaptive DOP853 (the accuracy reference)."""
     sol = solve_ivp(model.rhs, (0.0, t_end), np.asarray(z0, dtype=float), method=method,
                     t_eval=t_eval, rtol=rtol, atol=atol)

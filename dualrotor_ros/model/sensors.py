@@ -20,10 +20,17 @@ effect, in sample order, so a run cut into blocks of any size gives the same sam
 ``reset()`` reproduces a run. Vectorised numpy on buffers allocated once (grown on demand).
 Typical values of commercial systems: docs/instruments.md.
 """
+from __future__ import annotations
+
 import dataclasses
 import math
+from collections.abc import Mapping
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .simulator import Block
 
 RUNOUT_HARMONICS = 4          # orders of the runout pattern (1X dominant, amplitude ~ 1/k)
 _RUNOUT_GRID = 4096           # points on which the pattern is normalised to its peak to peak
@@ -89,10 +96,10 @@ class Instruments:
 
     # -- configuration -----------------------------------------------------------------------
     @property
-    def active(self):
+    def active(self) -> bool:
         return self.settings.active
 
-    def update(self, params):
+    def update(self, params: Mapping[str, float]) -> None:
         """New amplitudes at the next block; a new seed restarts the random streams."""
         new = _Settings.from_params(params)
         reseed = new.seed != self.settings.seed
@@ -100,7 +107,7 @@ class Instruments:
         if reseed:
             self._seed_streams()
 
-    def reset(self):
+    def reset(self) -> None:
         """Restart every random stream from the seed (the runout pattern is the seed's)."""
         self._seed_streams()
 
@@ -122,7 +129,7 @@ class Instruments:
         self._runout_amp = amp / ptp[:, None]
         self._runout_phase = phase
 
-    def runout_pattern(self, track, surface_angle):
+    def runout_pattern(self, track: int, surface_angle: float | np.ndarray) -> np.ndarray:
         """Unit peak-to-peak runout of ``track`` at shaft-fixed angles (rad)."""
         k = np.arange(1, RUNOUT_HARMONICS + 1)
         a = np.asarray(surface_angle, dtype=float)[..., None]
@@ -137,7 +144,7 @@ class Instruments:
             self._accel_out = np.empty((self._capacity, len(self.accelerometer_names)))
 
     # -- the block ----------------------------------------------------------------------------
-    def apply(self, block):
+    def apply(self, block: Block) -> Block:
         """The block as the instruments report it (the same object when everything is off).
 
         Arrays of the returned block are this object's buffers, valid until the next apply.

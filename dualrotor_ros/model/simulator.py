@@ -5,10 +5,15 @@ kernel and hands back a ``Block`` of views into buffers allocated once. The simu
 persistent state (positions, velocities, wrapped angles, drive), so cutting a run into blocks of
 any size gives the same samples.
 """
+from __future__ import annotations
+
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import layout as L
 from .kernels import BlockKernel, faults_active
@@ -16,6 +21,7 @@ from .parameters import PARAMETER_SPECS, ParameterError
 from .probes import default_probes, readout_matrix
 from .sensors import Instruments
 from .statics import static_equilibrium
+from dualrotor_ros.contract.units import RAD_PER_TURN
 
 ROTORS = ('inner', 'outer')
 
@@ -48,13 +54,13 @@ class Block:
     acceleration: np.ndarray   # (n, 6) m/s^2, absolute pedestal accelerations (accelerometer_names)
 
     @property
-    def n(self):
+    def n(self) -> int:
         return self.probe.shape[0]
 
-    def times(self):
+    def times(self) -> np.ndarray:
         return self.t0 + self.sample_period * np.arange(self.n)
 
-    def detached(self):
+    def detached(self) -> Block:
         """A copy whose arrays outlive the next ``advance`` (for another thread to read)."""
         return Block(self.first_sample, self.t0, self.sample_period, self.probe.copy(),
                      self.q.copy(), self.speed.copy(), self.angle.copy(),
@@ -85,7 +91,7 @@ class Simulator:
         self._out_load = np.zeros((n, L.N_BEARINGS))
         self._out_accel = np.zeros((n, len(L.ACCELEROMETER_NAMES)))
         # At most one crossing per step (dt * max_speed <= 0.1 rad), so size by revolutions.
-        revs = n * self.sample_period * params['drive.max_speed'] / (2 * math.pi)
+        revs = n * self.sample_period * params['drive.max_speed'] / RAD_PER_TURN
         self._kp_times = np.zeros((2, int(math.ceil(revs)) + 4))
         self._kp_count = np.zeros(2, dtype=np.int64)
         self._status = np.zeros(3, dtype=np.int64)
@@ -147,14 +153,14 @@ class Simulator:
         self.limits[list(L.ROTATIONAL_DOFS)] = tilt_lim
 
     @property
-    def probe_names(self):
+    def probe_names(self) -> tuple[str, ...]:
         return tuple(pr.name for pr in self.probes)
 
     @property
-    def time(self):
+    def time(self) -> float:
         return self.sample_index * self.sample_period
 
-    def reset(self, positions=None):
+    def reset(self, positions: ArrayLike | None = None) -> None:
         """Back to t = 0: static equilibrium (or ``positions``), initial speeds and angles."""
         p = self.params
         if positions is None:
@@ -180,7 +186,7 @@ class Simulator:
         self._rub_engaged = False
         self.instruments.reset()
 
-    def set_state(self, z, time_s=None):
+    def set_state(self, z: ArrayLike, time_s: float | None = None) -> None:
         """Replace positions and velocities (e.g. to carry a sweep's state forward)."""
         z = np.asarray(z, dtype=float)
         if z.shape != (L.N_STATE,) or not np.all(np.isfinite(z)):
@@ -189,7 +195,7 @@ class Simulator:
         self.diverged = None
 
     # -- speed drive -----------------------------------------------------------------------
-    def set_speed_setpoint(self, rotor, omega, accel=None):
+    def set_speed_setpoint(self, rotor: str, omega: float, accel: float | None = None) -> None:
         """Target speed (rad/s) for 'inner' or 'outer', approached at max_acceleration.
 
         ``accel`` (rad/s^2) sets this rotor's ramp rate instead: a linear ramp to ``omega``.
@@ -212,19 +218,19 @@ class Simulator:
             self.drive[1, 1] = self.speed_ratio * omega
             self.drive[1, 2] = self.speed_ratio * self.drive[0, 2]
 
-    def set_speed(self, rotor, omega):
+    def set_speed(self, rotor: str, omega: float) -> None:
         """Jump a rotor's speed (and its target) to omega: for sweeps with speed steps."""
         r = ROTORS.index(rotor)
         self.drive[r, 0] = self.drive[r, 1] = float(omega)
 
-    def set_max_acceleration(self, accel):
+    def set_max_acceleration(self, accel: float) -> None:
         accel = float(accel)
         if not math.isfinite(accel) or accel <= 0.0:
             raise ParameterError(f'max acceleration {accel!r} rad/s^2 refused: it must be > 0')
         self.drive[0, 2] = accel
         self.drive[1, 2] = accel * (self.speed_ratio if self.speed_ratio > 0 else 1.0)
 
-    def set_speed_ratio(self, ratio):
+    def set_speed_ratio(self, ratio: float) -> None:
         ratio = float(ratio)
         if not math.isfinite(ratio) or ratio < 0.0:
             raise ParameterError(f'speed ratio {ratio!r} refused: it must be >= 0')
@@ -234,15 +240,15 @@ class Simulator:
         self.set_max_acceleration(self.drive[0, 2])
 
     @property
-    def speeds(self):
+    def speeds(self) -> np.ndarray:
         return self.drive[:, 0].copy()
 
     @property
-    def setpoints(self):
+    def setpoints(self) -> np.ndarray:
         return self.drive[:, 1].copy()
 
     # -- parameters on a running model -----------------------------------------------------
-    def update_parameters(self, changes):
+    def update_parameters(self, changes: Mapping[str, Any]) -> None:
         """Apply runtime-changeable model parameters; takes effect at the next block.
 
         Refuses (ParameterError, nothing applied) keys that are unknown, out of range or not
@@ -267,7 +273,7 @@ class Simulator:
         self.instruments.update(new)
 
     # -- stepping --------------------------------------------------------------------------
-    def advance(self, n_samples):
+    def advance(self, n_samples: int) -> Block:
         """Step n_samples sample periods; returns the Block of samples at their starts.
 
         With an instrument imperfection on (sensors.*), probe, acceleration and keyphasor
@@ -333,7 +339,7 @@ class Simulator:
                 return True
         return False
 
-    def run(self, duration_s, block_samples=1024):
+    def run(self, duration_s: float, block_samples: int = 1024) -> Block:
         """Advance by ``duration_s`` (rounded down to whole samples); returns the last Block."""
         remaining = int(round(duration_s / self.sample_period))
         block = None

@@ -177,7 +177,7 @@ PARAMETER_SPECS = {s.name: s for s in (
 SCENARIO_SHORTHANDS = ('support_beta',)
 
 
-def check_value(name, value):
+def check_value(name: str, value: object) -> float | int:
     """Validate one value against its spec; returns it as float/int or raises ParameterError."""
     spec = PARAMETER_SPECS.get(name)
     if spec is None:

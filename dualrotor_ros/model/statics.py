@@ -22,13 +22,19 @@ the potential:
 Sets whose rotor tilt is not held by two bearings are refused, and so are sets whose equilibrium
 lies beyond ``simulation.divergence_limit`` (the simulator would call the start diverged).
 """
+from __future__ import annotations
+
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy import optimize
 
 from . import layout as L
 from .kernels import bearing_force, generalized_forces
+
+if TYPE_CHECKING:
+    from .parameters import ModelParameters
 
 
 ACCEPT_N = 1e-6      # largest residual (N, N m) accepted when roundoff keeps tol out of reach
@@ -61,7 +67,8 @@ def _residual_function(params, P=None, B=None):
     return f
 
 
-def static_residual(q, params, P=None, B=None):
+def static_residual(q: np.ndarray, params: ModelParameters, P: np.ndarray | None = None,
+                    B: np.ndarray | None = None) -> np.ndarray:
     """Generalised force at rest (N, N m) for positions q: zero at equilibrium."""
     return _residual_function(params, P, B)(q)
 
@@ -77,7 +84,7 @@ def _check_determinate(params):
                 f'centre of mass, so nothing holds its tilt; give the bearings a span > 0 m')
 
 
-def static_bearing_loads(params):
+def static_bearing_loads(params: ModelParameters) -> np.ndarray:
     """Vertical bearing reactions R1..R4 (N) from rigid-body statics (docs/model.md §8)."""
     _check_determinate(params)
     g = params['gravity']
@@ -122,7 +129,7 @@ def _support_sag(force_up, params, p):
     return optimize.brentq(f, -span, span, xtol=1e-18, rtol=1e-15)
 
 
-def chain_guess(params, max_deflection=1.0):
+def chain_guess(params: ModelParameters, max_deflection: float = 1.0) -> np.ndarray:
     """Equilibrium from statics and per-bearing inversion (exact for even N_b, zero cage phase)."""
     Bt = params.bearing_table()
     g = params['gravity']
@@ -260,7 +267,7 @@ def _check_within_limits(q, params):
             f'm); supports or contacts are too soft for the load')
 
 
-def static_equilibrium(params, tol=1e-9):
+def static_equilibrium(params: ModelParameters, tol: float = 1e-9) -> np.ndarray:
     """Positions q (14) of the static equilibrium, residual below ``tol`` N (or N m).
 
     Raises ``StaticSolveError`` with the reason when the set has no usable equilibrium.
