@@ -7,14 +7,19 @@ right-hand side (``reference.py``) at a tolerance that matches the RK4 accuracy.
 ``--faults`` times the fault kernel instead: a bearing-1 inner-race defect and a rub ring at the
 inner disk that the S2 orbit touches (docs/faults.md).
 """
+from __future__ import annotations
+
 import argparse
 import json
 import statistics
 import sys
 import time
+from collections.abc import Sequence
+from typing import Any
 
 from dualrotor_ros.tools.cliargs import int_in_range, positive_float
-from dualrotor_ros.model.parameters import ParameterError, load_parameters, scenario_names
+from dualrotor_ros.model.parameters import (ModelParameters, ParameterError, load_parameters,
+                                            scenario_names)
 from dualrotor_ros.model.reference import ReferenceModel, solve_reference
 from dualrotor_ros.model.simulator import Simulator
 
@@ -23,7 +28,8 @@ FAULTS = {'bearing_1.inner_race_defect_depth': 5e-6, 'bearing_1.inner_race_defec
           'rub_inner.stiffness': 5e6, 'rub_inner.clearance': 1e-4, 'rub_inner.friction': 0.1}
 
 
-def measure_kernel(params, block_samples, sim_seconds, repeats, warmup_seconds=0.3):
+def measure_kernel(params: ModelParameters, block_samples: int, sim_seconds: float, repeats: int,
+                   warmup_seconds: float = 0.3) -> tuple[float, list[float], list[float], float]:
     t0 = time.perf_counter()
     sim = Simulator(params)                  # static equilibrium, arrays for the kernel
     sim.advance(1)
@@ -42,17 +48,18 @@ def measure_kernel(params, block_samples, sim_seconds, repeats, warmup_seconds=0
     return first_call, rates, cpu_rates, sim.dt
 
 
-def measure_baseline(params, sim_seconds):
+def measure_baseline(params: ModelParameters, sim_seconds: float) -> float:
     sim = Simulator(params)
     ref = ReferenceModel(params)
     t = time.perf_counter()
-    # rtol 1e-9 gives about the RK4 error at dt = 5e-6 (tests/test_model_dynamics.py).
+    # rtol 1e-9 gives about the RK4 error at dt = 5e-6 (tests/model/test_model_dynamics.py).
     solve_reference(ref, sim.z.copy(), sim_seconds, rtol=1e-9, atol=1e-13)
     return sim_seconds / (time.perf_counter() - t)
 
 
-def run(scenario='S2', dt=5e-6, block_samples=200, sim_seconds=0.5, repeats=9,
-        baseline_seconds=0.005, faults=False):
+def run(scenario: str = 'S2', dt: float = 5e-6, block_samples: int = 200,
+        sim_seconds: float = 0.5, repeats: int = 9, baseline_seconds: float = 0.005,
+        faults: bool = False) -> dict[str, Any]:
     params = load_parameters(scenario, dict(FAULTS if faults else {}, **{'simulation.dt': dt}))
     first_call, rates, cpu_rates, dt = measure_kernel(params, block_samples, sim_seconds,
                                                       repeats)
@@ -77,7 +84,7 @@ def run(scenario='S2', dt=5e-6, block_samples=200, sim_seconds=0.5, repeats=9,
     }
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog='dualrotor bench', description=__doc__.split('\n')[0])
     ap.add_argument('--json', action='store_true', help='print one JSON object')
     ap.add_argument('--scenario', default='S2', choices=scenario_names())

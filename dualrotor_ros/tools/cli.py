@@ -10,9 +10,12 @@ unwritable file) prints ``dualrotor <cmd>: error: <message>``, anything unexpect
 ends quietly with exit code 130. Set ``DUALROTOR_DEBUG=1`` in the environment to get the full
 traceback instead (for developers).
 """
+from __future__ import annotations
+
 import importlib
 import os
 import sys
+from collections.abc import Sequence
 
 SUBCOMMANDS = {
     'simulate': ('dualrotor_ros.tools.simulate', 'run the model without ROS and write a bag'),
@@ -38,13 +41,13 @@ EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
 
 
-def usage():
+def usage() -> str:
     lines = ['usage: dualrotor <command> [options]', '', 'commands:']
     lines += [f'  {name:<10} {text}' for name, (_, text) in SUBCOMMANDS.items()]
     return '\n'.join(lines)
 
 
-def is_domain_error(exc):
+def is_domain_error(exc: BaseException) -> bool:
     if isinstance(exc, OSError):
         return True
     for module_name, class_name in DOMAIN_ERRORS:
@@ -54,7 +57,7 @@ def is_domain_error(exc):
     return False
 
 
-def error_text(exc):
+def error_text(exc: BaseException) -> str:
     """One line for the user."""
     if isinstance(exc, OSError) and exc.strerror:
         where = ' -> '.join(str(f) for f in (exc.filename, exc.filename2) if f is not None)
@@ -67,7 +70,7 @@ def error_text(exc):
     return f'{type(exc).__name__}: {text}' if text else type(exc).__name__
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if not argv or argv[0] in ('-h', '--help'):
         print(usage())

@@ -10,10 +10,14 @@ code 2. Nothing here imports ROS, numpy or the model, so a parser stays cheap to
     ap.add_argument('bag', type=existing_path)
     ap.add_argument('--out', type=writable_dir)
 """
+from __future__ import annotations
+
 import argparse
 import math
 import os
 import tempfile
+from collections.abc import Callable
+from typing import Any
 
 __all__ = [
     'YamlFileError', 'load_yaml_file',
@@ -36,7 +40,9 @@ def _interval(low, high, low_open, high_open, unit):
     return f'{text} {unit}'.rstrip() if text else ''
 
 
-def float_in_range(low=None, high=None, *, low_open=False, high_open=False, unit=''):
+def float_in_range(low: float | None = None, high: float | None = None, *,
+                   low_open: bool = False, high_open: bool = False,
+                   unit: str = '') -> Callable[[str], float]:
     """A finite float inside [low, high] (either end open or absent)."""
     bounds = _interval(low, high, low_open, high_open, unit)
     reason = 'must be a finite number' + (f' {bounds}' if bounds else '')
@@ -59,22 +65,23 @@ def float_in_range(low=None, high=None, *, low_open=False, high_open=False, unit
     return convert
 
 
-def finite_float(text):
+def finite_float(text: str) -> float:
     """Any finite float."""
     return float_in_range()(text)
 
 
-def positive_float(high=None, *, unit=''):
+def positive_float(high: float | None = None, *, unit: str = '') -> Callable[[str], float]:
     """A finite float > 0 (and <= high when given): durations, rates, periods."""
     return float_in_range(0.0, high, low_open=True, unit=unit)
 
 
-def non_negative_float(high=None, *, unit=''):
+def non_negative_float(high: float | None = None, *,
+                       unit: str = '') -> Callable[[str], float]:
     """A finite float >= 0 (and <= high when given): offsets, start times, thresholds."""
     return float_in_range(0.0, high, unit=unit)
 
 
-def int_in_range(low=None, high=None):
+def int_in_range(low: int | None = None, high: int | None = None) -> Callable[[str], int]:
     """A whole number inside [low, high] (either end absent); '3.0' and '1e3' are refused."""
     bounds = _interval(low, high, False, False, '')
     reason = 'must be a whole number' + (f' {bounds}' if bounds else '')
@@ -91,7 +98,7 @@ def int_in_range(low=None, high=None):
     return convert
 
 
-def positive_int(text):
+def positive_int(text: str) -> int:
     """A whole number >= 1."""
     return int_in_range(1)(text)
 
@@ -102,7 +109,7 @@ def _name(text):
     return text
 
 
-def existing_path(text):
+def existing_path(text: str) -> str:
     """A file or directory that exists and can be read (a bag may be either)."""
     path = _name(text)
     if not os.path.exists(path):
@@ -112,7 +119,7 @@ def existing_path(text):
     return path
 
 
-def existing_file(text):
+def existing_file(text: str) -> str:
     """A regular file that exists and can be read."""
     path = existing_path(text)
     if os.path.isdir(path):
@@ -139,7 +146,7 @@ def _can_write_in(directory):
         return False
 
 
-def writable_dir(text):
+def writable_dir(text: str) -> str:
     """A directory that exists and is writable, or one that can be created under a writable
     parent (only a probe file is made, and removed at once)."""
     path = _name(text)
@@ -157,7 +164,7 @@ def writable_dir(text):
     return path
 
 
-def writable_file(text):
+def writable_file(text: str) -> str:
     """A file path whose directory exists (or can be created) and is writable."""
     path = _name(text)
     if os.path.isdir(path):
@@ -170,7 +177,7 @@ class YamlFileError(ValueError):
     """A YAML file named on the command line that cannot be read; the message is one line."""
 
 
-def load_yaml_file(path, label):
+def load_yaml_file(path: str, label: str) -> Any:
     """The parsed content of a YAML file given as option `label` (e.g. '--profile')."""
     import yaml     # here: building a parser stays cheap
     try:

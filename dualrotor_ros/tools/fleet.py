@@ -12,6 +12,8 @@ cannot keep up), so one shared clock could not be right for all of them: a fleet
 ``-r __ns:=NS -r /clock:=NS/clock`` (and adds the clock remap to a plain ``-r __ns:=NS``); the
 rig and the tools call it first. No ROS import here: the launcher starts processes.
 """
+from __future__ import annotations
+
 import argparse
 import math
 import os
@@ -20,7 +22,9 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 from dualrotor_ros.contract.units import RAD_S_PER_RPM
 
@@ -38,7 +42,7 @@ class FleetError(ValueError):
 
 
 # -- namespaces ------------------------------------------------------------------------------
-def check_namespace(ns, what='--namespace'):
+def check_namespace(ns: object, what: str = '--namespace') -> str:
     if not isinstance(ns, str) or not _NAME.match(ns):
         raise FleetError(f"{what} must be an absolute ROS name such as /rig_2 (letters, digits, "
                          f"_; no trailing /), got {ns!r}")
@@ -50,7 +54,7 @@ def _ros_section(argv):
     return argv.index('--ros-args') if '--ros-args' in argv else None
 
 
-def namespaced(argv):
+def namespaced(argv: Sequence[str]) -> list[str]:
     """argv with ``--namespace NS`` replaced by the ROS remaps of the clock policy.
 
     ``argv[0]`` is the program. A ``-r __ns:=NS`` already given gets ``-r /clock:=NS/clock``
@@ -93,7 +97,7 @@ def namespaced(argv):
     return out + ros + (['--ros-args'] + extra if extra else [])
 
 
-def namespaced_argv(argv, prog):
+def namespaced_argv(argv: Sequence[str] | None, prog: str) -> list[str]:
     """namespaced(argv) for a tool's main; a bad namespace is one line and exit code 2."""
     try:
         return namespaced(sys.argv if argv is None else argv)
@@ -164,7 +168,7 @@ def _rig_entry(entry, where, base):
     return out
 
 
-def load_fleet(path=None, rigs=None):
+def load_fleet(path: str | None = None, rigs: int | None = None) -> list[dict[str, Any]]:
     """[{namespace, scenario, parameters, schedule?, real_time_factor?}] for the fleet."""
     data = {}
     src = ''
@@ -215,8 +219,9 @@ def _value(v):
     return repr(float(v)) if isinstance(v, float) else str(v)
 
 
-def commands(fleet, recorder='per-rig', out_dir='recordings/fleet', vibration=True,
-             python=None):
+def commands(fleet: Sequence[dict[str, Any]], recorder: str = 'per-rig',
+             out_dir: str = 'recordings/fleet', vibration: bool = True,
+             python: str | None = None) -> list[tuple[str, list[str]]]:
     """[(name, argv)] of every process of the fleet, rigs first."""
     py = python or sys.executable
     procs = []
@@ -252,7 +257,8 @@ def commands(fleet, recorder='per-rig', out_dir='recordings/fleet', vibration=Tr
     return procs
 
 
-def run_fleet(procs, duration=None, say=print):
+def run_fleet(procs: Sequence[tuple[str, list[str]]], duration: float | None = None,
+              say: Callable[[str], object] = print) -> int:
     """Start every process, wait for Ctrl-C / SIGTERM / duration or a rig's exit, stop all
     (SIGINT, then SIGKILL after 15 s). Returns the exit code."""
     stop = {'now': False}
@@ -310,7 +316,7 @@ def _parser():
     return p
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         n = args.rigs if args.rigs is not None else (None if args.fleet else 3)

@@ -5,22 +5,27 @@ Writes the topics, types and messages of a live recording (the rig node and this
 are sim time from 0, as on the live rig with its sim clock; log times are the start's wall-clock
 time plus the sim time at which a live rig would have published the message.
 """
+from __future__ import annotations
+
 import argparse
 import math
 import sys
 import time
 import warnings
+from collections.abc import Callable, Iterable, Sequence
 
 from tqdm import tqdm
 
 from dualrotor_ros.contract import topics as T
+from dualrotor_ros.contract.units import S_PER_NS
 from dualrotor_ros.bag.errors import BagError
 from dualrotor_ros.bag.qos import qos_dict
 from dualrotor_ros.bag.writer import BagWriter
 from dualrotor_ros.model.faults import FaultLog, ScheduleError, load_schedule
 from dualrotor_ros.model import (ParameterError, SimulationDiverged, Simulator, load_parameters,
                                  scenario_names)
-from dualrotor_ros.model.parameters import StepSizeWarning
+from dualrotor_ros.model.parameters import ModelParameters, StepSizeWarning
+from dualrotor_ros.model.simulator import Block
 from dualrotor_ros.model.statics import StaticSolveError
 from dualrotor_ros.contract.streams import (StreamBuilder, StreamConfigError, positive_rate,
                                             rig_info_text, string_message)
@@ -29,12 +34,12 @@ RELIABLE = [qos_dict(reliability='reliable', durability='volatile')]
 LATCHED = [qos_dict(reliability='reliable', durability='transient_local')]
 
 
-def one_line(exc):
+def one_line(exc: BaseException | Warning | str) -> str:
     """An error's text on one line (YAML parser messages span several)."""
     return ' '.join(str(exc).split())
 
 
-def parse_overrides(pairs):
+def parse_overrides(pairs: Iterable[str] | None) -> dict[str, float]:
     out = {}
     for item in pairs or ():
         key, sep, value = item.partition('=')
@@ -71,19 +76,19 @@ class OfflineRecording:
         self.writer.write(self.name[topic], string_message(text), log_ns, log_ns)
         self.counts[topic] = self.counts.get(topic, 0) + 1
 
-    def write_info(self, ns=0):
+    def write_info(self, ns: int = 0) -> None:
         """rig_info and the faults ground truth, as the rig publishes them at start-up."""
         self._write_latched(T.RIG_INFO, rig_info_text(self.sim, self.builder), ns)
         self._write_latched(T.FAULTS, self.fault_log.text(), ns)
 
-    def apply_schedule(self):
+    def apply_schedule(self) -> None:
         """Before the next block: every scheduled change due by its start, in effect from it
         (as on the live rig: a change takes effect at the next block), logged with that time.
         A step between two block starts is applied at the second one."""
         if self.schedule is None:
             return
         t0_ns = self.sim.sample_index * self.builder.sample_period_ns
-        until_s = (t0_ns + self.builder.sample_period_ns / 2) * 1e-9
+        until_s = (t0_ns + self.builder.sample_period_ns / 2) * S_PER_NS
         due = self.schedule.due(self.scheduled_until_s, until_s)
         self.scheduled_until_s = until_s
         if not due:
@@ -92,11 +97,11 @@ class OfflineRecording:
         for _, step in due:
             changes.update(step)
         self.sim.update_parameters(changes)
-        self.fault_log.record(changes, t0_ns * 1e-9)
+        self.fault_log.record(changes, t0_ns * S_PER_NS)
         self._write_latched(T.RIG_INFO, rig_info_text(self.sim, self.builder), t0_ns)
         self._write_latched(T.FAULTS, self.fault_log.text(), t0_ns)
 
-    def write_block(self, block):
+    def write_block(self, block: Block) -> int:
         """The rig's messages for a block, logged when a live rig would publish them: the
         displacement block once computed (its end), the others at their stamps."""
         messages = self.builder.messages(block, clock=False)
@@ -111,7 +116,8 @@ class OfflineRecording:
 MAX_DURATION_S = 1e6      # 11.6 days of sim time: far beyond any study, and the block count fits
 
 
-def build_model(scenario, overrides, warn=print):
+def build_model(scenario: str, overrides: dict[str, float] | None,
+                warn: Callable[[str], object] = print) -> tuple[ModelParameters, Simulator]:
     """Parameters and Simulator for a scenario with overrides; a step-size warning goes to
     ``warn`` as one line (not a Python warning on stderr). Raises ParameterError or
     StaticSolveError."""
@@ -127,7 +133,7 @@ def build_model(scenario, overrides, warn=print):
     return params, sim
 
 
-def build_parser():
+def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog='dualrotor simulate', description=__doc__.split('\n')[0])
     ap.add_argument('--scenario', default='S2', help='scenario overlay (default S2)')
     ap.add_argument('--duration', type=float, default=10.0,
@@ -145,7 +151,7 @@ def build_parser():
     return ap
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         if args.scenario not in scenario_names():
