@@ -9,7 +9,7 @@
   Foxglove server's slow-client diagnostics.
 
 No other module may import an underscore-private module or name of rclpy, mcap, mcap_ros2 or
-foxglove (tests/test_compat_private_api.py greps for it).
+foxglove (tests/package/test_compat_private_api.py greps for it).
 
 Each wrapper checks, once, that the installed distribution is a tested version and that the
 private attribute is there. If not, it raises CompatError naming the package, the installed and
@@ -19,11 +19,18 @@ checked) when trying a newer release.
 
 rclpy is imported only inside the rclpy wrappers: the bag layer stays importable without ROS.
 """
+from __future__ import annotations
+
 import functools
 import importlib.metadata
 import logging
 import os
 import re
+from collections.abc import Callable, Iterator
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from rclpy.subscription import Subscription
 
 # Distribution name(s) -> version prefixes tested with the code here.
 TESTED = {
@@ -45,7 +52,7 @@ class CompatError(RuntimeError):
     private attribute the project uses."""
 
 
-def installed_version(package):
+def installed_version(package: str) -> str | None:
     """Installed version of `package` (a key of TESTED), or None if no metadata is found."""
     for dist in DISTRIBUTIONS[package]:
         try:
@@ -60,7 +67,7 @@ def _tested_text(package):
 
 
 @functools.lru_cache(maxsize=None)
-def check_version(package):
+def check_version(package: str) -> str | None:
     """Raise CompatError unless the installed `package` is a tested version. Cached."""
     version = installed_version(package)
     if os.environ.get(UNCHECKED_ENV) == '1':
@@ -96,12 +103,12 @@ def _mcap_dynamic():
     return _dynamic
 
 
-def cdr_encoders(schema_name, schema_text):
+def cdr_encoders(schema_name: str, schema_text: str) -> dict[str, Callable[[Any], bytes]]:
     """{type name: encoder(dict) -> CDR bytes} for a ros2msg schema (serialize_dynamic)."""
     return _mcap_dynamic().serialize_dynamic(schema_name, schema_text)
 
 
-def cdr_decoders(schema_name, schema_text):
+def cdr_decoders(schema_name: str, schema_text: str) -> dict[str, Callable[[bytes], Any]]:
     """{type name: decoder(CDR bytes) -> message} for a ros2msg schema (generate_dynamic)."""
     return _mcap_dynamic().generate_dynamic(schema_name, schema_text)
 
@@ -111,7 +118,7 @@ def _check_rclpy():
     check_version('rclpy')
 
 
-def take_serialized(subscription):
+def take_serialized(subscription: Subscription) -> tuple[Any, dict[str, int]] | None:
     """Take one message from a raw subscription outside an executor: (CDR bytes, info dict with
     'source_timestamp'/'received_timestamp' ns) or None when nothing is queued."""
     for taken in drain_serialized(subscription, limit=1):
@@ -119,7 +126,8 @@ def take_serialized(subscription):
     return None
 
 
-def drain_serialized(subscription, limit=None, raw=True):
+def drain_serialized(subscription: Subscription, limit: int | None = None,
+                     raw: bool = True) -> Iterator[tuple[Any, dict[str, int]]]:
     """Yield (message, info) for every message queued on a subscription (at most `limit`),
     holding the subscription's handle while taking, as rclpy's executor does. raw=True: the
     message is its CDR bytes; raw=False: a message object of the subscription's type."""
@@ -139,7 +147,7 @@ def drain_serialized(subscription, limit=None, raw=True):
 
 
 @functools.lru_cache(maxsize=None)
-def rcl_error():
+def rcl_error() -> type[Exception]:
     """rclpy's RCLError class (raised by rclpy.init on arguments rcl refuses)."""
     _check_rclpy()
     from rclpy.impl.implementation_singleton import rclpy_implementation
@@ -163,13 +171,13 @@ class FoxgloveDropCounter(logging.Handler):
         super().__init__(level=logging.INFO)
         self.reports = {}
 
-    def emit(self, record):
+    def emit(self, record: logging.LogRecord) -> None:
         match = _OUTBOX_FULL.search(record.getMessage())
         if match:
             self.reports[match.group(1)] = self.reports.get(match.group(1), 0) + 1
 
 
-def watch_foxglove_drops():
+def watch_foxglove_drops() -> FoxgloveDropCounter:
     """A FoxgloveDropCounter attached to the SDK's drop logger; undo with unwatch_foxglove_drops.
     Call before foxglove.start_server; it sets the SDK's log level to INFO."""
     check_version('foxglove-sdk')
@@ -184,5 +192,5 @@ def watch_foxglove_drops():
     return counter
 
 
-def unwatch_foxglove_drops(counter):
+def unwatch_foxglove_drops(counter: FoxgloveDropCounter) -> None:
     logging.getLogger(FOXGLOVE_DROP_LOGGER).removeHandler(counter)

@@ -24,9 +24,12 @@ The package: ``spec`` (what a sweep is, its tasks), ``runners`` (running a task;
 or Dask), ``store`` (the resumable CSV), ``plots`` (figures), ``cli`` (arguments); here the
 sweep end to end (``run_sweeps``) and ``main``.
 """
+from __future__ import annotations
+
 import os
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 from dualrotor_ros.model import ParameterError
@@ -55,7 +58,9 @@ __all__ = ['AMPLITUDE_DOFS', 'BRANCH_STYLE', 'COLUMNS', 'KEY_COLUMNS', 'KIND_STY
            'task_keys']
 
 
-def run_sweeps(specs, out_dir, jobs=None, scheduler=None, progress=True, draw=True):
+def run_sweeps(specs: Sequence[SweepSpec], out_dir: str | os.PathLike, jobs: int | None = None,
+               scheduler: str | None = None, progress: bool = True,
+               draw: bool = True) -> dict[str, tuple[Path, Path, Path]]:
     """Run (or resume) sweeps in one worker pool; returns {name: (csv, points csv, figure)}.
 
     Rows already in ``<out_dir>/<name>.csv`` are skipped; new rows are appended as each run
@@ -96,12 +101,13 @@ def run_sweeps(specs, out_dir, jobs=None, scheduler=None, progress=True, draw=Tr
     return paths
 
 
-def run_sweep(spec, out_dir, jobs=None, scheduler=None, progress=True):
+def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike, jobs: int | None = None,
+              scheduler: str | None = None, progress: bool = True) -> tuple[Path, Path, Path]:
     """One sweep (see run_sweeps); returns the paths of its CSV, points CSV and figure."""
     return run_sweeps([spec], out_dir, jobs, scheduler, progress)[spec.name]
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         spec = spec_from_args(args)

@@ -1,5 +1,7 @@
 """``dualrotor sweep`` arguments: the parser and the spec they give (a one-line error on bad
 input)."""
+from __future__ import annotations
+
 import argparse
 import math
 from dataclasses import replace
@@ -10,7 +12,7 @@ from dualrotor_ros.model import ParameterError, load_parameters
 from .spec import START_NAMES, SweepSpec, grid, spec_from_named
 
 
-def build_parser():
+def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog='dualrotor sweep',
         description='Bifurcation diagrams (any parameter; from each point\'s static '
@@ -63,12 +65,12 @@ def build_parser():
     return p
 
 
-def scheduler_address_ok(address):
+def scheduler_address_ok(address: str) -> bool:
     host, sep, port = address.rpartition(':')
     return bool(sep) and port.isdigit() and 0 < int(port) < 65536 and bool(host.split('//')[-1])
 
 
-def spec_from_args(args):
+def spec_from_args(args: argparse.Namespace) -> SweepSpec:
     explicit = (args.parameter, args.start, args.stop, args.step)
     for name, v in (('--transient-teq', args.transient_teq), ('--points', args.points),
                     ('--hold-revs', args.hold_revs), ('--record-revs', args.record_revs),

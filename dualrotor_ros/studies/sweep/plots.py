@@ -1,8 +1,19 @@
 """Figures of a sweep: bifurcation diagram, resonance curves, 2-D class map."""
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 
 from .spec import SPEED_PARAMETERS, START_NAMES, row_key
 from .store import jumps, split_curves
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+Rows = Sequence[dict[str, Any]]
 
 KIND_STYLE = {   # colour, marker, filled; 'not converged' and 'unsettled' never look periodic
     'periodic': ('tab:blue', 'o', True), 'quasi-periodic': ('tab:green', 's', True),
@@ -14,7 +25,7 @@ BRANCH_STYLE = {'static': ('static-equilibrium start', 'k'), 'up': ('continuatio
 PARAMETER_WORDS = {'clearance': 'radial clearance γ0', 'eccentricity': 'eccentricity'}
 
 
-def parameter_label(parameter, unit):
+def parameter_label(parameter: str, unit: str) -> str:
     """'bearing 3 radial clearance γ0 (µm)' from 'bearing_3.clearance', 'um'."""
     owner, _, leaf = parameter.partition('.')
     words = f"{owner.replace('_', ' ')} {PARAMETER_WORDS.get(leaf, leaf.replace('_', ' '))}"
@@ -40,8 +51,9 @@ def _thin_ticks(ax):
     ax.yaxis.set_major_locator(MaxNLocator(nbins=6))
 
 
-def plot_bifurcation(rows, point_rows, path=None, title='', coordinate='x_I_um',
-                     coexist=None):
+def plot_bifurcation(rows: Rows, point_rows: Rows, path: Path | None = None, title: str = '',
+                     coordinate: str = 'x_I_um', coexist: Sequence[float] | None = None
+                     ) -> tuple[Figure, dict[str, Any]]:
     """Poincaré returns against the parameter: the static-equilibrium starts coloured by class
     kind (top), the continuation branches up and down (middle; coexisting attractors marked),
     lambda with two standard errors (bottom)."""
@@ -117,7 +129,9 @@ def plot_bifurcation(rows, point_rows, path=None, title='', coordinate='x_I_um',
                  'classes': [r['class'] for r in rows]}
 
 
-def plot_resonance(rows, path=None, title='', amplitude=None, log=False):
+def plot_resonance(rows: Rows, path: Path | None = None, title: str = '',
+                   amplitude: str | None = None, log: bool = False
+                   ) -> tuple[Figure, dict[str, Any]]:
     """Zero-to-peak amplitude (half peak-to-peak) against speed, up (solid) and down (dashed)
     per beta."""
     from matplotlib.figure import Figure
@@ -155,7 +169,8 @@ MAP_KINDS = ('periodic', 'forced quasi-periodic', 'not converged', 'quasi-period
              'chaotic', 'failed')
 
 
-def plot_map(rows, path=None, title=''):
+def plot_map(rows: Rows, path: Path | None = None,
+             title: str = '') -> tuple[Figure, dict[str, int]]:
     """Motion class over clearance x inner-rotor speed, one coloured cell per point."""
     from matplotlib.colors import ListedColormap
     from matplotlib.figure import Figure
@@ -196,7 +211,8 @@ def plot_map(rows, path=None, title=''):
     return fig, counts
 
 
-def plot_sweep(rows, point_rows, path, title=''):
+def plot_sweep(rows: Rows, point_rows: Rows, path: Path,
+               title: str = '') -> tuple[Figure, dict[str, Any]] | None:
     if not rows:
         return None
     path.parent.mkdir(parents=True, exist_ok=True)

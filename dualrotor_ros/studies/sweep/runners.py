@@ -2,17 +2,23 @@
 resonance direction, each from its own model; and the pools that run them (a local process
 pool or a Dask cluster), yielding results as they finish.
 """
+from __future__ import annotations
+
 import math
 import time
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
+from typing import Any
 
 import numpy as np
 
 from dualrotor_ros.analysis.poincare import classify_motion
 from dualrotor_ros.model.bearing import BEARINGS, bearing_frequencies
 from dualrotor_ros.model import ParameterError, SimulationDiverged, Simulator, load_parameters
+from dualrotor_ros.model.parameters import ModelParameters
 from dualrotor_ros.model.statics import StaticSolveError
+from dualrotor_ros.contract.units import NM_PER_M, NS_PER_S, RAD_PER_TURN, S_PER_NS
 
 from ..evidence import assess, group
 from ..lyapunov import TangentPair
@@ -45,12 +51,12 @@ def _speeds(params, parameter, value):
     return (value / ratio if ratio > 0 else w_i), value
 
 
-def section_steps(params, dt_max):
+def section_steps(params: ModelParameters, dt_max: float) -> tuple[float, int, int]:
     """(dt, steps per T_eq, inner turns per T_eq): the largest dt <= dt_max that puts T_eq and
     every inner-rotor turn on whole steps (docs/model.md §9)."""
     from dualrotor_ros.analysis.poincare import equivalent_period
-    t_eq, q, _ = equivalent_period(params['drive.inner_speed'] / (2 * math.pi),
-                                   params['drive.outer_speed'] / (2 * math.pi))
+    t_eq, q, _ = equivalent_period(params['drive.inner_speed'] / RAD_PER_TURN,
+                                   params['drive.outer_speed'] / RAD_PER_TURN)
     per_turn = int(math.ceil(t_eq / (q * dt_max) - 1e-9))
     return t_eq / (q * per_turn), q * per_turn, q
 
@@ -84,23 +90,23 @@ def _base_row(task, value, params):
         'speed_outer_rpm': w[1] / RPM, 'dt_s': task['dt']}
 
 
-def point_params(task, value):
+def point_params(task: Mapping[str, Any], value: float) -> tuple[ModelParameters, int, int]:
     changes = {**task['overrides'], task['parameter']: value}
     if task.get('speed') not in (None, ''):
         changes['drive.inner_speed'] = task['speed']
         changes['drive.outer_speed'] = task['speed'] * task['speed_ratio']
     params = _params(task['scenario'], changes, task['beta'], task['dt'])
     dt, n_teq, q = section_steps(params, task['dt'])
-    dt_ns = round(dt * 1e9)
-    if abs(dt * 1e9 - dt_ns) > 1e-6:
+    dt_ns = round(dt * NS_PER_S)
+    if abs(dt * NS_PER_S - dt_ns) > 1e-6:
         # dt must be whole nanoseconds (ROS time): keep the steps per turn, round dt, and move
         # the speeds onto it (a relative change below 0.5 ns / dt = 5e-5).
         if task.get('speed') in (None, ''):
             raise ParameterError(f'T_eq at these speeds is not a whole number of nanosecond '
                                  f'steps near dt = {task["dt"]:g} s; choose speeds whose turn '
                                  'period is a multiple of a whole-ns step')
-        dt = dt_ns * 1e-9
-        w_i = 2 * math.pi / (n_teq // q * dt)
+        dt = dt_ns * S_PER_NS
+        w_i = RAD_PER_TURN / (n_teq // q * dt)
         changes['drive.inner_speed'] = w_i
         changes['drive.outer_speed'] = w_i * task['speed_ratio']
         params = _params(task['scenario'], changes, task['beta'], dt)
@@ -122,12 +128,13 @@ def _window(sim, pair, n_teq, n_points, extent, kp_step):
     return pts, np.concatenate(kp)
 
 
-def forcing_commensurate(params, tol=1e-6, max_den=1000):
+def forcing_commensurate(params: ModelParameters, tol: float = 1e-6,
+                         max_den: int = 1000) -> bool:
     """True when every VC frequency is a multiple of 1/T_eq (the default race radii), so a
     stable response must repeat every T_eq; False for real bearing geometry."""
     from dualrotor_ros.analysis.poincare import equivalent_period
-    f_i = params['drive.inner_speed'] / (2 * math.pi)
-    f_ii = params['drive.outer_speed'] / (2 * math.pi)
+    f_i = params['drive.inner_speed'] / RAD_PER_TURN
+    f_ii = params['drive.outer_speed'] / RAD_PER_TURN
     t_eq, _, _ = equivalent_period(f_i, f_ii)
     for b in BEARINGS:
         m = bearing_frequencies(params, b, params['drive.inner_speed'],
@@ -155,7 +162,7 @@ def _finish(row, pts_a, pts_b, pair, extent, t_start, kp_x=None, forced=False):
         'rotation': '' if ev['rotation'] is None else ev['rotation'],
         'commensurate': '' if ev['commensurate'] is None else str(ev['commensurate']),
         'flatness': '' if ev['flatness'] is None else ev['flatness'],
-        'n_points': len(late), 'distinct_xI_1nm': len(np.unique(np.round(late[:, 0] * 1e9))),
+        'n_points': len(late), 'distinct_xI_1nm': len(np.unique(np.round(late[:, 0] * NM_PER_M))),
         'curve_frac': '' if ev['curve_frac'] is None else ev['curve_frac'],
         'spread_xI_um': float(np.ptp(late[:, 0]) * UM),
         'run_s': time.perf_counter() - t_start})
@@ -174,7 +181,8 @@ def _failed(row, exc, t_start):
     return row, [], None
 
 
-def run_point(task):
+def run_point(task: Mapping[str, Any]
+              ) -> tuple[dict[str, Any], list[dict[str, Any]], np.ndarray | None]:
     """One point from its static equilibrium. Returns (row, point_rows, returns (n, 14) m)."""
     t_start = time.perf_counter()
     value = task['value']
@@ -208,7 +216,7 @@ def run_point(task):
                    not forcing_commensurate(params))
 
 
-def run_branch(task):
+def run_branch(task: Mapping[str, Any]) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     """Continuation through task['values'] in order: the state, the phases and the clock run on
     from value to value. Returns (rows, point_rows)."""
     values = task['values']
@@ -244,7 +252,8 @@ def run_branch(task):
     return rows, point_rows
 
 
-def run_direction(task):
+def run_direction(task: Mapping[str, Any]
+                  ) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     """One resonance sweep direction with the state carried forward. Returns (rows, [])."""
     values = task['values']
     w0 = _speeds(load_parameters(task['scenario'], task['overrides']), task['parameter'],
@@ -259,7 +268,7 @@ def run_direction(task):
         w_i, w_ii = _speeds(params, task['parameter'], value)
         sim.set_speed('inner', w_i)
         sim.set_speed('outer', w_ii)
-        rev = 2 * math.pi / w_i
+        rev = RAD_PER_TURN / w_i
         n_hold = int(round(task['hold_revs'] * rev / task['dt']))
         n_rec = int(round(task['record_revs'] * rev / task['dt']))
         row = _base_row(task, value, params)
@@ -284,7 +293,8 @@ def run_direction(task):
     return rows, []
 
 
-def run_task(task):
+def run_task(task: Mapping[str, Any]
+             ) -> tuple[str | None, list[dict[str, Any]], list[dict[str, Any]]]:
     """Worker entry point (picklable): (sweep name, rows, point_rows) of one independent run."""
     if task['kind'] in ('bifurcation', 'map') and 'values' not in task:
         row, point_rows, _ = run_point(task)
@@ -294,7 +304,8 @@ def run_task(task):
     return (task.get('name'),) + run_direction(task)
 
 
-def local_results(tasks, jobs, fn=None):
+def local_results(tasks: Sequence[Mapping[str, Any]], jobs: int,
+                  fn: Callable[[Mapping[str, Any]], Any] | None = None) -> Iterator[Any]:
     """fn(task) for every task (default run_task; campaigns pass theirs), as they finish."""
     fn = fn or run_task
     if jobs <= 1:
@@ -307,7 +318,8 @@ def local_results(tasks, jobs, fn=None):
             yield fut.result()
 
 
-def dask_results(tasks, scheduler, fn=None):
+def dask_results(tasks: Sequence[Mapping[str, Any]], scheduler: str,
+                 fn: Callable[[Mapping[str, Any]], Any] | None = None) -> Iterator[Any]:
     from dask.distributed import Client, as_completed as dask_completed
     with Client(scheduler) as client:
         futures = client.map(fn or run_task, tasks, pure=False)

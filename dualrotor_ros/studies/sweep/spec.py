@@ -1,7 +1,11 @@
 """What a sweep is: ``SweepSpec``, its value grids, the named sweeps of scenarios.yaml, the
 CSV columns and row keys, and the independent tasks a spec splits into.
 """
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 from dualrotor_ros.model import ParameterError, load_scenarios
 from dualrotor_ros.contract.units import RAD_S_PER_RPM, UM_PER_M
@@ -50,13 +54,13 @@ class SweepSpec:
     speed_ratio: float = 1.2           # map: outer / inner speed
 
     @property
-    def kind(self):
+    def kind(self) -> str:
         if self.parameter in SPEED_PARAMETERS:
             return 'resonance'
         return 'map' if self.speeds else 'bifurcation'
 
 
-def grid(start, stop, step):
+def grid(start: float, stop: float, step: float) -> tuple[float, ...]:
     """start, start + step, ..., stop (inclusive, no float drift)."""
     n = int(round((stop - start) / step))
     if n < 0 or step <= 0:
@@ -64,7 +68,8 @@ def grid(start, stop, step):
     return tuple(float(start + i * step) for i in range(n + 1))
 
 
-def refined_grid(start, stop, step, fine_step=None, fine_windows=()):
+def refined_grid(start: float, stop: float, step: float, fine_step: float | None = None,
+                 fine_windows: Iterable[tuple[float, float]] = ()) -> tuple[float, ...]:
     """A grid of ``step`` with ``fine_step`` inside each (lo, hi) window (SI, sorted, unique)."""
     values = set(round(v, 15) for v in grid(start, stop, step))
     for lo, hi in fine_windows:
@@ -74,7 +79,7 @@ def refined_grid(start, stop, step, fine_step=None, fine_windows=()):
     return tuple(sorted(values))
 
 
-def named_values(s):
+def named_values(s: Mapping[str, Any]) -> tuple[float, ...]:
     """The values of a named sweep of scenarios.yaml: start/stop/step plus optional fine windows
     ``fine: {step: s, windows: [[lo, hi], ...]}``."""
     fine = s.get('fine') or {}
@@ -82,7 +87,7 @@ def named_values(s):
                         [tuple(w) for w in fine.get('windows', ())])
 
 
-def spec_from_named(name, scenario=None, **kw):
+def spec_from_named(name: str, scenario: str | None = None, **kw: Any) -> SweepSpec:
     """A SweepSpec for a sweep of config/scenarios.yaml (S2-b1..b4, S3-I, S3-O, maps)."""
     _, sweeps = load_scenarios()
     if name not in sweeps:
@@ -98,7 +103,7 @@ def spec_from_named(name, scenario=None, **kw):
     return replace(spec, **kw)
 
 
-def display(parameter, value):
+def display(parameter: str, value: float) -> tuple[float, str]:
     """(display value, unit) for the CSV and the figures: µm for lengths, r/min for speeds."""
     if parameter in SPEED_PARAMETERS:
         return value / RPM, 'r/min'
@@ -111,13 +116,13 @@ def _key_text(v):
     return '' if v is None or v == '' else f'{float(v):.12g}'
 
 
-def row_key(row):
+def row_key(row: Mapping[str, Any]) -> tuple[str, ...]:
     """The identity of a row, as text, for resume."""
     return (str(row['scenario']), str(row['parameter']), _key_text(row['support_beta']),
             str(row['direction']), _key_text(row['value']), _key_text(row.get('speed')))
 
 
-def make_tasks(spec):
+def make_tasks(spec: SweepSpec) -> list[dict[str, Any]]:
     """The independent runs of a sweep, with the row keys each will produce."""
     common = {'scenario': spec.scenario, 'parameter': spec.parameter, 'dt': spec.dt,
               'overrides': dict(spec.overrides), 'kind': spec.kind}
@@ -157,7 +162,7 @@ def make_tasks(spec):
     return tasks
 
 
-def task_keys(task):
+def task_keys(task: Mapping[str, Any]) -> list[tuple[str, ...]]:
     values = task['values'] if 'values' in task else (task['value'],)
     return [row_key({'scenario': task['scenario'], 'parameter': task['parameter'],
                      'support_beta': '' if task['beta'] is None else task['beta'],

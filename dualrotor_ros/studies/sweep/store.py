@@ -1,12 +1,16 @@
 """The resumable CSV store of a sweep: read, append as runs finish, sort once complete, count
 what is there; and the reading of its rows (jumps, up/down curves).
 """
+from __future__ import annotations
+
 import csv
 import gzip
 import os
+from collections.abc import Iterable, Sequence
 from pathlib import Path
+from typing import Any
 
-from .spec import TEXT_COLUMNS, make_tasks, row_key, task_keys
+from .spec import TEXT_COLUMNS, SweepSpec, make_tasks, row_key, task_keys
 
 
 def _open(path, mode):
@@ -16,7 +20,7 @@ def _open(path, mode):
     return open(path, mode, newline='')
 
 
-def read_rows(path):
+def read_rows(path: str | os.PathLike) -> list[dict[str, Any]]:
     """Rows of a sweep CSV as dicts; numeric columns as float (blank -> None)."""
     path = Path(path)
     if not path.exists() or path.stat().st_size == 0:
@@ -30,7 +34,7 @@ def read_rows(path):
     return rows
 
 
-def append_rows(path, columns, rows):
+def append_rows(path: Path, columns: Sequence[str], rows: Iterable[dict[str, Any]]) -> None:
     new = not path.exists() or path.stat().st_size == 0
     with _open(path, 'a') as f:
         w = csv.DictWriter(f, fieldnames=columns, extrasaction='ignore')
@@ -40,7 +44,8 @@ def append_rows(path, columns, rows):
         f.flush()
 
 
-def sweep_paths(specs, out_dir):
+def sweep_paths(specs: Sequence[SweepSpec],
+                out_dir: str | os.PathLike) -> dict[str, tuple[Path, Path, Path]]:
     """{name: (csv, points csv, figure)} of sweeps written to out_dir."""
     out_dir = Path(out_dir)
     paths = {s.name: (out_dir / f'{s.name}.csv', out_dir / f'{s.name}_points.csv.gz',
@@ -50,7 +55,8 @@ def sweep_paths(specs, out_dir):
     return paths
 
 
-def completeness(specs, out_dir):
+def completeness(specs: Sequence[SweepSpec],
+                 out_dir: str | os.PathLike) -> dict[str, tuple[int, int]]:
     """{name: (rows present, rows expected)} of sweeps in out_dir."""
     paths = sweep_paths(specs, out_dir)
     out = {}
@@ -71,7 +77,7 @@ def _sort_key(row):
             index)
 
 
-def sort_csv(path, columns):
+def sort_csv(path: Path, columns: Sequence[str]) -> None:
     with _open(path, 'r') as f:
         rows = list(csv.DictReader(f))
     rows.sort(key=_sort_key)
@@ -85,7 +91,8 @@ def sort_csv(path, columns):
 
 
 # -- results ---------------------------------------------------------------------------------
-def jumps(rows, amplitude='amplitude_xI_um', min_ratio=1.5):
+def jumps(rows: Sequence[dict[str, Any]], amplitude: str = 'amplitude_xI_um',
+          min_ratio: float = 1.5) -> list[tuple[float, float, float, float]]:
     """Jumps of a resonance curve: consecutive speeds whose amplitudes differ by > min_ratio.
 
     rows: one direction, in sweep order. Returns [(rpm_from, rpm_to, amp_from, amp_to)].
@@ -98,7 +105,8 @@ def jumps(rows, amplitude='amplitude_xI_um', min_ratio=1.5):
     return out
 
 
-def split_curves(rows):
+def split_curves(rows: Iterable[dict[str, Any]]
+                 ) -> dict[tuple[Any, str], list[dict[str, Any]]]:
     """{(beta, direction): rows in sweep order} of a resonance CSV."""
     curves = {}
     for r in rows:
