@@ -2,19 +2,24 @@
 and rclpy QoS <-> the QoS dicts rosbag2 stores (dualrotor_ros.bag.qos). Mirrors rosbag2's rules:
 record what publishers offer, subscribe to what all of them can serve, play back with what the
 recording publishers offered."""
+from __future__ import annotations
+
 import importlib
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 from rclpy.duration import Duration
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
                        ReliabilityPolicy)
 
 from dualrotor_ros.bag.qos import INFINITE_DURATION, qos_dict
+from dualrotor_ros.contract.units import NS_PER_S
 
 
 SERVICE_PARTS = ('_Event', '_Request', '_Response')
 
 
-def message_class(type_name):
+def message_class(type_name: str) -> type:
     """'sensor_msgs/msg/PointCloud2' (or 'sensor_msgs/PointCloud2', as old bags store it), or a
     service event type 'pkg/srv/Name_Event' -> the rclpy message class (ImportError if unknown)."""
     try:
@@ -29,16 +34,16 @@ def message_class(type_name):
         raise ImportError(f'message type {type_name!r} is not installed') from exc
 
 
-_INFINITE_NS = INFINITE_DURATION['sec'] * 1_000_000_000 + INFINITE_DURATION['nsec']
+_INFINITE_NS = INFINITE_DURATION['sec'] * NS_PER_S + INFINITE_DURATION['nsec']
 
 
 def _duration_dict(duration):
     ns = min(duration.nanoseconds, _INFINITE_NS)
-    return {'sec': ns // 1_000_000_000, 'nsec': ns % 1_000_000_000}
+    return {'sec': ns // NS_PER_S, 'nsec': ns % NS_PER_S}
 
 
 # What the DDS implementations called infinite in Foxy bags (rosbag2 reads them as infinite).
-_FOXY_INFINITE = {(0x7FFFFFFFFFFFFFFF // 1_000_000_000, 0x7FFFFFFFFFFFFFFF % 1_000_000_000),
+_FOXY_INFINITE = {(0x7FFFFFFFFFFFFFFF // NS_PER_S, 0x7FFFFFFFFFFFFFFF % NS_PER_S),
                   (0x7FFFFFFF, 0xFFFFFFFF), (0x7FFFFFFF, 0x7FFFFFFF)}
 
 
@@ -51,10 +56,10 @@ def _duration(value):
         return Duration(nanoseconds=_INFINITE_NS)
     if (sec, nsec) in _FOXY_INFINITE:
         return Duration(nanoseconds=_INFINITE_NS)
-    return Duration(nanoseconds=min(max(sec * 1_000_000_000 + nsec, 0), _INFINITE_NS))
+    return Duration(nanoseconds=min(max(sec * NS_PER_S + nsec, 0), _INFINITE_NS))
 
 
-def profile_to_dict(profile):
+def profile_to_dict(profile: QoSProfile) -> dict[str, Any]:
     """rclpy QoSProfile (as discovery reports it) -> rosbag2 v9 QoS dict (string enums)."""
     return qos_dict(
         history=profile.history.name.lower(), depth=profile.depth,
@@ -74,7 +79,7 @@ def _policy(enum, value, default):
     return default if member.name in ('UNKNOWN', 'SYSTEM_DEFAULT') else member
 
 
-def subscription_qos(offered, depth):
+def subscription_qos(offered: Sequence[Mapping[str, Any]], depth: int) -> QoSProfile:
     """QoS that matches every offer (rosbag2's adaptation): reliable if all publishers offer
     reliable, transient_local if all offer it, otherwise best effort / volatile."""
     def all_offer(key, value):
@@ -87,7 +92,7 @@ def subscription_qos(offered, depth):
         else DurabilityPolicy.VOLATILE)
 
 
-def publisher_qos(offered, depth):
+def publisher_qos(offered: Sequence[Mapping[str, Any]], depth: int) -> QoSProfile:
     """Playback QoS from the recorded offers (rosbag2's player: the first offer, or defaults
     reliable/volatile when none is recorded); history keep_last `depth` since discovery
     reports history unknown."""
@@ -102,7 +107,7 @@ def publisher_qos(offered, depth):
         liveliness_lease_duration=_duration(first.get('liveliness_lease_duration')))
 
 
-def type_hash_text(type_hash):
+def type_hash_text(type_hash: Any) -> str:
     """rclpy TypeHash -> 'RIHS01_<hex>' ('' when unset)."""
     if type_hash is None or getattr(type_hash, 'version', -1) < 0:
         return ''

@@ -15,12 +15,16 @@ model's range, e.g. a defect wider than the ball spacing) while the rig keeps it
 scenario's defaults). Schedule times are rig (sim) time from /clock; with ``--relative`` they
 count from the rig time when the tool starts. Steps already past are applied at once.
 """
+from __future__ import annotations
+
 # First, before rclpy and numpy: a quiet Ctrl-C while the imports run (launch_guard.py).
 from dualrotor_ros.nodes import launch_guard  # noqa: F401
 import argparse
 import math
 import sys
 import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 import rclpy
 from rcl_interfaces.msg import ParameterType
@@ -34,9 +38,15 @@ from std_msgs.msg import String
 
 from dualrotor_ros.model import faults as F
 from dualrotor_ros.contract import topics as T
+from dualrotor_ros.contract.units import S_PER_NS
 from dualrotor_ros.tools.fleet import NAMESPACE_HELP, namespaced_argv
 from dualrotor_ros.nodes.lifecycle import (ArgumentError, init_rclpy, install_tool_signals,
                                            raise_if_stopped)
+
+if TYPE_CHECKING:
+    from rclpy.client import Client
+
+    from dualrotor_ros.model.parameters import ModelParameters
 
 
 # How long an accepted request may wait for the rig's answer: a running rig answers at its next
@@ -48,7 +58,7 @@ class FaultToolError(RuntimeError):
     """A one-line reason the command could not do what was asked."""
 
 
-def parse_pairs(words):
+def parse_pairs(words: Sequence[str]) -> dict[str, str]:
     """['k1', 'v1', 'k2', 'v2'] -> {k: text}; a usage error for an odd count or repeats."""
     if not words or len(words) % 2:
         raise FaultToolError('set expects KEY VALUE pairs, e.g. '
@@ -61,12 +71,12 @@ def parse_pairs(words):
     return out
 
 
-def one_line(text):
+def one_line(text: object) -> str:
     """A message on one line (YAML parser messages span several)."""
     return ' '.join(str(text).split())
 
 
-def check_pairs(pairs):
+def check_pairs(pairs: Mapping[str, str]) -> None:
     """Refuse, before any rig is looked for, a value the model's own range check refuses
     (NaN, out of range, not a number) and a dotted name that is no model parameter. Checks
     across parameters (a defect wider than the ball spacing) and read-only parameters stay
@@ -87,7 +97,7 @@ def check_pairs(pairs):
                                  "'fault show' or 'ros2 param list /rig')")
 
 
-def typed_value(name, text, ptype):
+def typed_value(name: str, text: str, ptype: int) -> int | float | bool:
     """The text as the rig parameter's own type (ROS parameters are typed)."""
     if ptype == ParameterType.PARAMETER_INTEGER:
         try:
@@ -108,7 +118,7 @@ def typed_value(name, text, ptype):
     raise FaultToolError(f"'{name}' is not a numeric parameter of the rig")
 
 
-def expand_keys(keys):
+def expand_keys(keys: Iterable[str]) -> list[str]:
     """Fault parameter names from full names or group prefixes (bearing_1, rub_inner, sensors)."""
     out = []
     for key in keys:
@@ -148,14 +158,14 @@ class FaultTool(Node):
                              reliability=ReliabilityPolicy.RELIABLE)
         self.create_subscription(String, T.FAULTS, self.on_faults, latched)
 
-    def on_clock(self, msg):
-        self.clock_s = msg.clock.sec + msg.clock.nanosec * 1e-9
+    def on_clock(self, msg: Clock) -> None:
+        self.clock_s = msg.clock.sec + msg.clock.nanosec * S_PER_NS
 
-    def on_faults(self, msg):
+    def on_faults(self, msg: String) -> None:
         self.faults_text = msg.data
 
     # -- plumbing -----------------------------------------------------------------------------
-    def spin_until(self, predicate, timeout):
+    def spin_until(self, predicate: Callable[[], object], timeout: float) -> bool:
         deadline = time.monotonic() + timeout
         while not predicate():
             if time.monotonic() > deadline:
@@ -164,7 +174,8 @@ class FaultTool(Node):
             rclpy.spin_once(self, timeout_sec=0.05)
         return True
 
-    def call(self, client, request, timeout, answer_timeout=None):
+    def call(self, client: Client, request: Any, timeout: float,
+             answer_timeout: float | None = None) -> Any:
         if not self.spin_until(client.service_is_ready, timeout):
             raise FaultToolError(f'no rig node {self.rig} answering on {client.srv_name} '
                                  f'within {timeout:g} s (is the rig running, same '
@@ -176,7 +187,7 @@ class FaultTool(Node):
                                  "change may still take effect: check with 'fault show'")
         return future.result()
 
-    def get(self, names, timeout):
+    def get(self, names: Iterable[str], timeout: float) -> dict[str, tuple[int, Any]]:
         """{name: (type, value)} of rig parameters; PARAMETER_NOT_SET for unknown ones."""
         names = list(names)
         res = self.call(self.get_client, GetParameters.Request(names=names), timeout)
@@ -189,7 +200,7 @@ class FaultTool(Node):
             out.update(self.get([n], timeout))
         return out
 
-    def set(self, values, timeout):
+    def set(self, values: Mapping[str, Any], timeout: float) -> None:
         """Set {name: typed value} atomically; FaultToolError with the rig's reason if refused."""
         request = SetParametersAtomically.Request(parameters=[
             Parameter(k, value=v).to_parameter_msg() for k, v in values.items()])
@@ -198,7 +209,7 @@ class FaultTool(Node):
             raise FaultToolError(f'the rig refused {", ".join(values)}: '
                                  f'{result.reason or "no reason given"} (nothing changed)')
 
-    def typed(self, pairs, timeout):
+    def typed(self, pairs: Mapping[str, Any], timeout: float) -> dict[str, Any]:
         """Text values -> the rig's parameter types; unknown names refused before any change."""
         current = self.get(list(pairs), timeout)
         unknown = [k for k, (t, _) in current.items() if t == ParameterType.PARAMETER_NOT_SET]
@@ -208,13 +219,13 @@ class FaultTool(Node):
         return {k: typed_value(k, v, current[k][0]) if isinstance(v, str) else v
                 for k, v in pairs.items()}
 
-    def wait_clock(self, timeout):
+    def wait_clock(self, timeout: float) -> float:
         if not self.spin_until(lambda: self.clock_s is not None, timeout):
             raise FaultToolError(f'no /clock from the rig within {timeout:g} s; schedules and '
                                  '--at run on the rig clock (rig parameter publish_clock)')
         return self.clock_s
 
-    def initial_state(self, timeout):
+    def initial_state(self, timeout: float) -> dict[str, Any]:
         """Start-up values of the fault parameters: the faults topic, else scenario defaults."""
         self.spin_until(lambda: self.faults_text is not None, min(timeout, 2.0))
         if self.faults_text is not None:
@@ -228,7 +239,7 @@ class FaultTool(Node):
         return {k: base[k] for k in F.available_fault_parameters()}
 
     # -- commands -----------------------------------------------------------------------------
-    def cmd_set(self, pairs, at_s, timeout):
+    def cmd_set(self, pairs: Mapping[str, Any], at_s: float | None, timeout: float) -> None:
         values = self.typed(pairs, timeout)
         if at_s is not None:
             self.wait_until(at_s, timeout)
@@ -238,7 +249,7 @@ class FaultTool(Node):
         when = f' at rig time {self.clock_s:.3f} s' if self.clock_s is not None else ''
         print('set ' + ', '.join(f'{k} = {v!r}' for k, v in values.items()) + when)
 
-    def cmd_clear(self, keys, clear_all, timeout):
+    def cmd_clear(self, keys: Iterable[str], clear_all: bool, timeout: float) -> None:
         initial = self.initial_state(timeout)
         names = list(initial) if clear_all else expand_keys(keys)
         current = self.get(names, timeout)
@@ -254,7 +265,7 @@ class FaultTool(Node):
         self.set(typed, timeout)
         print('cleared ' + ', '.join(f'{k} = {v!r}' for k, v in typed.items()))
 
-    def cmd_show(self, timeout):
+    def cmd_show(self, timeout: float) -> None:
         names = list(F.FAULT_PARAMETERS)
         values = {k: v for k, (t, v) in self.get(names, timeout).items()
                   if t != ParameterType.PARAMETER_NOT_SET}
@@ -283,7 +294,7 @@ class FaultTool(Node):
             print(f"  t = {c['time_s']:.6f} s  {c['parameter']}: {c['previous']!r} -> "
                   f"{c['new']!r}")
 
-    def wait_until(self, t_s, timeout):
+    def wait_until(self, t_s: float, timeout: float) -> None:
         """Spin until the rig clock reaches t_s (sim time); refuses if the clock stalls."""
         last, stalled_since = None, time.monotonic()
         self.wait_clock(timeout)
@@ -297,7 +308,7 @@ class FaultTool(Node):
                                      f'{max(timeout, ANSWER_TIMEOUT_S):g} s (paused?) before '
                                      f'{t_s:g} s')
 
-    def rig_parameters(self, timeout):
+    def rig_parameters(self, timeout: float) -> ModelParameters:
         """The rig's model parameter set as it is now (for checking a whole schedule)."""
         from dualrotor_ros.model import PARAMETER_SPECS, ModelParameters, ParameterError
         names = list(PARAMETER_SPECS)
@@ -312,7 +323,7 @@ class FaultTool(Node):
         except ParameterError as exc:
             raise FaultToolError(f'the rig reports an inconsistent parameter set: {exc}') from None
 
-    def cmd_schedule(self, path, relative, timeout):
+    def cmd_schedule(self, path: str, relative: bool, timeout: float) -> None:
         # The whole schedule is checked against the rig's parameters first: a step the model
         # refuses must not leave the rig with half a schedule applied.
         try:
@@ -339,7 +350,7 @@ class FaultTool(Node):
         print(f'schedule {schedule.source} done ({len(steps)} step(s))')
 
 
-def build_parser():
+def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog='fault', description=__doc__.split('\n\n')[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
                                 epilog='\n\n'.join(__doc__.split('\n\n')[1:]))
@@ -366,7 +377,7 @@ def build_parser():
     return p
 
 
-def split_at(words):
+def split_at(words: Sequence[str]) -> tuple[list[str], float | None]:
     """(pairs, at) from the words after 'set': '--at T' / '--at=T' anywhere among them."""
     rest, at, i = [], None, 0
     while i < len(words):
@@ -402,7 +413,7 @@ def _check_args(a):
         raise FaultToolError('give KEY/GROUP names or --all, not both')
 
 
-def main(args=None):
+def main(args: Sequence[str] | None = None) -> int:
     argv = namespaced_argv(args, 'fault')
     parser = build_parser()
     a = parser.parse_args(rclpy.utilities.remove_ros_args(argv)[1:])

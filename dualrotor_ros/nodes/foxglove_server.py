@@ -23,11 +23,15 @@ each client has a bounded outbox (message_backlog_size) in which the SDK drops t
 message. foxglove-sdk 0.30 does not expose drop counts: the SDK's "outbox full" reports (at most
 one per 30 s, process-wide) are counted per client on `diagnostics`, with the forwarded counts.
 """
+from __future__ import annotations
+
 # First, before rclpy and numpy: a quiet Ctrl-C while the imports run (launch_guard.py).
 from dualrotor_ros.nodes import launch_guard  # noqa: F401
 import math
 import sys
 import threading
+from collections.abc import Iterable, Sequence
+from typing import TYPE_CHECKING, Any
 
 import foxglove
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -52,12 +56,18 @@ from dualrotor_ros.nodes.intake import Intake
 from dualrotor_ros.nodes.lifecycle import run_node
 from dualrotor_ros.nodes.node_help import print_help_if_asked
 
+if TYPE_CHECKING:
+    from foxglove.websocket import ChannelView, Client, ClientChannel
+    from rcl_interfaces.msg import Parameter as RosParameter, ParameterValue
+    from rclpy.topic_endpoint_info import TopicEndpointInfo
+
+
 SERVICE_TIMEOUT_S = 3.0
 SETPOINT_TYPES = ('std_msgs/msg/Float64', 'std_msgs/Float64')
 
 
 # -- rcl_interfaces <-> foxglove parameters ---------------------------------------------------
-def to_foxglove(name, value_msg):
+def to_foxglove(name: str, value_msg: ParameterValue) -> foxglove.Parameter | None:
     """rcl_interfaces/ParameterValue -> foxglove.Parameter (None when the rig has no such)."""
     if value_msg.type == RosType.PARAMETER_NOT_SET:
         return None
@@ -73,7 +83,7 @@ def to_foxglove(name, value_msg):
     return foxglove.Parameter(name, value=list(value) if isinstance(value, tuple) else value)
 
 
-def to_ros(name, value, rig_type):
+def to_ros(name: str, value: Any, rig_type: int) -> RosParameter:
     """A client's value -> rcl_interfaces/Parameter of the rig's declared type (a whole number
     for a double parameter is a double: JSON does not keep 5.0 apart from 5)."""
     if rig_type == RosType.PARAMETER_DOUBLE and isinstance(value, int) \
@@ -91,37 +101,39 @@ class Listener:
     def __init__(self, server):
         self.server = server
 
-    def on_subscribe(self, client, channel):
+    def on_subscribe(self, client: Client, channel: ChannelView) -> None:
         self.server.on_client_subscribe(channel.topic)
 
-    def on_unsubscribe(self, client, channel):
+    def on_unsubscribe(self, client: Client, channel: ChannelView) -> None:
         pass
 
-    def on_client_advertise(self, client, channel):
+    def on_client_advertise(self, client: Client, channel: ClientChannel) -> None:
         self.server.on_client_advertise(client, channel)
 
-    def on_client_unadvertise(self, client, client_channel_id):
+    def on_client_unadvertise(self, client: Client, client_channel_id: int) -> None:
         self.server.client_channels.pop((client.id, client_channel_id), None)
 
-    def on_message_data(self, client, client_channel_id, data):
+    def on_message_data(self, client: Client, client_channel_id: int, data: bytes) -> None:
         self.server.on_client_message(client, client_channel_id, data)
 
-    def on_get_parameters(self, client, param_names, request_id=None):
+    def on_get_parameters(self, client: Client, param_names: list[str],
+                          request_id: str | None = None) -> list[foxglove.Parameter]:
         return self.server.get_rig_parameters(param_names)
 
-    def on_set_parameters(self, client, parameters, request_id=None):
+    def on_set_parameters(self, client: Client, parameters: list[foxglove.Parameter],
+                          request_id: str | None = None) -> list[foxglove.Parameter]:
         return self.server.set_rig_parameters(parameters)
 
-    def on_parameters_subscribe(self, param_names):
+    def on_parameters_subscribe(self, param_names: list[str]) -> None:
         pass
 
-    def on_parameters_unsubscribe(self, param_names):
+    def on_parameters_unsubscribe(self, param_names: list[str]) -> None:
         pass
 
-    def on_connection_graph_subscribe(self):
+    def on_connection_graph_subscribe(self) -> None:
         pass
 
-    def on_connection_graph_unsubscribe(self):
+    def on_connection_graph_unsubscribe(self) -> None:
         pass
 
 
@@ -205,12 +217,12 @@ class FoxgloveServer(Node):
         self.discover()
 
     # -- forwarding --------------------------------------------------------------------------
-    def selected(self, topic):
+    def selected(self, topic: str) -> bool:
         if self.wanted is not None:
             return topic in self.wanted
         return topic in self.default_topics or topic.startswith(self.orbit_prefix)
 
-    def discover(self):
+    def discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
             if topic in self.channels or topic in self.skipped or not self.selected(topic):
                 continue
@@ -224,11 +236,12 @@ class FoxgloveServer(Node):
                 continue
             self.forward(topic, types[0], publishers)
 
-    def skip(self, topic, why):
+    def skip(self, topic: str, why: str) -> None:
         self.skipped.add(topic)
         self.get_logger().warn(f'{topic}: {why}: not forwarded')
 
-    def forward(self, topic, type_name, publishers):
+    def forward(self, topic: str, type_name: str,
+                publishers: Sequence[TopicEndpointInfo]) -> None:
         try:
             msg_type = message_class(type_name)
             schema = msgdefs.schema_text(type_name)
@@ -258,7 +271,7 @@ class FoxgloveServer(Node):
                               raw=True)
         self.get_logger().info(f'forwarding {topic} ({type_name})')
 
-    def on_parameter_event(self, event, _info=None):
+    def on_parameter_event(self, event: ParameterEvent, _info: dict | None = None) -> None:
         if event.node != self.rig_node:
             return
         changed = [to_foxglove(p.name, p.value)
@@ -267,14 +280,14 @@ class FoxgloveServer(Node):
         if changed:
             self.server.publish_parameter_values(changed)
 
-    def on_client_subscribe(self, topic):
+    def on_client_subscribe(self, topic: str) -> None:
         """A latched topic's last message again, for the client that just subscribed."""
         last = self.latched.get(topic)
         if last is not None:
             self.channels[topic].log(last[0], log_time=last[1])
 
     # -- client publish ----------------------------------------------------------------------
-    def on_client_advertise(self, client, channel):
+    def on_client_advertise(self, client: Client, channel: ClientChannel) -> None:
         topic = channel.topic
         try:
             resolved = self.resolve_topic_name(topic)
@@ -293,7 +306,7 @@ class FoxgloveServer(Node):
         self.client_channels[(client.id, channel.id)] = publisher
         self.get_logger().info(f'client {client.id} publishes on {resolved}')
 
-    def on_client_message(self, client, client_channel_id, data):
+    def on_client_message(self, client: Client, client_channel_id: int, data: bytes) -> None:
         publisher = self.client_channels.get((client.id, client_channel_id))
         if publisher is None:
             self.refused_messages += 1
@@ -312,7 +325,7 @@ class FoxgloveServer(Node):
                                throttle_duration_sec=1.0)
 
     # -- parameters ----------------------------------------------------------------------
-    def call(self, kind, request):
+    def call(self, kind: str, request: Any) -> Any:
         """The rig's parameter service, from an SDK thread (the executor spins elsewhere)."""
         client = self.param_clients[kind]
         if not client.wait_for_service(timeout_sec=SERVICE_TIMEOUT_S):
@@ -325,10 +338,10 @@ class FoxgloveServer(Node):
             raise TimeoutError(f'{client.srv_name} did not answer in {SERVICE_TIMEOUT_S:g} s')
         return future.result()
 
-    def rig_values(self, names):
+    def rig_values(self, names: Iterable[str]) -> list[ParameterValue]:
         return self.call('get', GetParameters.Request(names=list(names))).values
 
-    def get_rig_parameters(self, names):
+    def get_rig_parameters(self, names: Sequence[str]) -> list[foxglove.Parameter]:
         try:
             if not names:
                 names = self.call('list', ListParameters.Request()).result.names
@@ -339,7 +352,8 @@ class FoxgloveServer(Node):
         out = [to_foxglove(n, v) for n, v in zip(names, values)]
         return [p for p in out if p is not None]
 
-    def set_rig_parameters(self, parameters):
+    def set_rig_parameters(self, parameters: Sequence[foxglove.Parameter]
+                           ) -> list[foxglove.Parameter]:
         names = [p.name for p in parameters]
         try:
             current = dict(zip(names, self.rig_values(names)))
@@ -370,7 +384,7 @@ class FoxgloveServer(Node):
         return [p for p in out if p is not None]
 
     # -- status ----------------------------------------------------------------------------
-    def status(self):
+    def status(self) -> DiagnosticStatus:
         slow = dict(self.slow_log.reports)
         values = [KeyValue(key='url', value=self.url),
                   KeyValue(key='channels', value=str(len(self.channels))),
@@ -391,22 +405,22 @@ class FoxgloveServer(Node):
         return DiagnosticStatus(level=level, name=self.get_fully_qualified_name(),
                                 message=message, hardware_id='', values=values)
 
-    def publish_diagnostics(self):
+    def publish_diagnostics(self) -> None:
         msg = DiagnosticArray(status=[self.status()])
         msg.header.stamp = self.get_clock().now().to_msg()
         self.diagnostics_pub.publish(msg)
 
-    def close(self):
+    def close(self) -> None:
         self.server.stop()
         compat.unwatch_foxglove_drops(self.slow_log)
         self.intake.destroy()
 
 
-def print_url(node, stop):
+def print_url(node: FoxgloveServer, stop: threading.Event) -> None:
     print(f'foxglove_server: {node.url}', flush=True)
 
 
-def main(args=None):
+def main(args: Sequence[str] | None = None) -> int:
     argv = namespaced_argv(args, 'foxglove_server')   # --namespace NS: that rig and NS/clock
     if print_help_if_asked(argv, __doc__):
         return 0

@@ -11,9 +11,15 @@ Takes through compat.drain_serialized (rclpy's private take, as the recorder doe
 executor runs the drain timer): both take one lock, so a drain never touches a subscription
 being destroyed, and after destroy() drain() and subscribe() do nothing.
 """
+from __future__ import annotations
+
 import threading
+from collections.abc import Callable
+from typing import Any
 
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rclpy.subscription import Subscription
 
 from dualrotor_ros import compat
 
@@ -27,7 +33,8 @@ class Intake:
         self.lock = threading.RLock()
         self.closed = False
 
-    def subscribe(self, msg_type, topic, callback, qos, raw=False):
+    def subscribe(self, msg_type: type, topic: str, callback: Callable[[Any, dict], object],
+                  qos: QoSProfile | int, raw: bool = False) -> Subscription | None:
         """callback(msg, info) for raw=False, callback(bytes, info) for raw=True; None once
         destroyed."""
         with self.lock:
@@ -37,7 +44,7 @@ class Intake:
             self.subscriptions.append((sub, raw, callback))
         return sub
 
-    def drain(self):
+    def drain(self) -> int:
         """Deliver every queued message; returns how many (0 once destroyed)."""
         count = 0
         with self.lock:
@@ -49,7 +56,7 @@ class Intake:
                     count += 1
         return count
 
-    def destroy(self):
+    def destroy(self) -> None:
         """Destroy the subscriptions, after a drain in progress has finished."""
         with self.lock:
             if self.closed:

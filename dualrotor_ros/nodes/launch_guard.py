@@ -26,12 +26,12 @@ def _quiet_exit(signum, frame):
     os._exit(EXIT_INTERRUPTED)
 
 
-def is_node_script(argv0):
+def is_node_script(argv0: str | None) -> bool:
     name = os.path.basename(argv0 or '')
     return os.path.splitext(name)[0] in NODE_SCRIPTS
 
 
-def install():
+def install() -> bool:
     """Install the quiet handler when running as a node script; True if it was installed.
     Then unblock SIGINT/SIGTERM if the launcher blocked them (they are delivered now)."""
     if not is_node_script(sys.argv[0] if sys.argv else ''):
@@ -44,7 +44,7 @@ def install():
     return installed
 
 
-def release():
+def release() -> None:
     """Back to Python's KeyboardInterrupt, for a tool about to let rclpy.init install its
     handlers (they chain to the previous one, which must not be the immediate exit)."""
     if signal.getsignal(signal.SIGINT) is _quiet_exit:

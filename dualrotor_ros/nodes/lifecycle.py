@@ -33,14 +33,23 @@ inside rclpy or a `finally` that is cleaning up.
 `top -H`, py-spy and the rig's benchmark can tell the executor, stepping and publishing threads
 apart (Python 3.11 names only its own thread objects).
 """
+from __future__ import annotations
+
 import ctypes
 import os
 import signal
 import sys
 import tempfile
 import threading
+from collections.abc import Callable, Sequence
+from types import FrameType
+from typing import TYPE_CHECKING
 
 from dualrotor_ros.tools.cliargs import YamlFileError, load_yaml_file
+
+if TYPE_CHECKING:
+    from rclpy.executors import Executor
+    from rclpy.node import Node
 
 EXIT_OK = 0
 EXIT_ERROR = 1
@@ -53,19 +62,19 @@ _LIBC = None
 TOOL_STOP = threading.Event()        # a one-shot tool was asked to stop
 
 
-def install_tool_signals():
+def install_tool_signals() -> None:
     """SIGINT/SIGTERM set TOOL_STOP (for ramp and fault; see the module docstring)."""
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: TOOL_STOP.set())
 
 
-def raise_if_stopped():
+def raise_if_stopped() -> None:
     """KeyboardInterrupt here, at a point the tool chose, once a signal came."""
     if TOOL_STOP.is_set():
         raise KeyboardInterrupt
 
 
-def name_native_thread():
+def name_native_thread() -> None:
     """The calling thread's OS name := its Python name (15 bytes at most); Linux only, and a
     no-op where prctl is missing."""
     global _LIBC
@@ -83,7 +92,7 @@ class ArgumentError(ValueError):
     """A ROS command-line argument that cannot be used (one line)."""
 
 
-def ros_arguments(args):
+def ros_arguments(args: Sequence[str]) -> list[str]:
     """The arguments inside --ros-args ... [--] sections of args."""
     out, inside = [], False
     for arg in args:
@@ -96,7 +105,7 @@ def ros_arguments(args):
     return out
 
 
-def check_params_file(path):
+def check_params_file(path: str) -> None:
     """Raise ArgumentError unless path is a readable YAML params file in the ROS 2 layout."""
     try:
         content = load_yaml_file(path, '--params-file')
@@ -111,7 +120,7 @@ def check_params_file(path):
                                 f'ros__parameters mapping')
 
 
-def check_ros_arguments(args):
+def check_ros_arguments(args: Sequence[str]) -> None:
     """Check what rclpy would only report as an RCLError: the params files."""
     inner = ros_arguments(args)
     for i, arg in enumerate(inner):
@@ -121,7 +130,7 @@ def check_ros_arguments(args):
             check_params_file(inner[i + 1])
 
 
-def rcl_error_text(exc):
+def rcl_error_text(exc: BaseException) -> str:
     """rcl's multi-line 'failed to initialize rcl: X. Error: Y, at file:line' -> one line."""
     text = ' '.join(str(exc).split())
     text = text.replace('failed to initialize rcl: ', '')
@@ -130,7 +139,7 @@ def rcl_error_text(exc):
     return f'invalid ROS arguments: {head}' + (f' ({detail})' if detail else '')
 
 
-def init_rclpy(args):
+def init_rclpy(args: Sequence[str]) -> None:
     """rclpy.init without signal handlers; rcl's own error line on stderr is kept back and
     only shown again if the init succeeds (it then belongs to something else)."""
     import rclpy
@@ -167,23 +176,23 @@ class Lifecycle:
         self.wake = None
         self.previous = {}
 
-    def install_signals(self):
+    def install_signals(self) -> None:
         for signum in (signal.SIGINT, signal.SIGTERM):
             self.previous[signum] = signal.signal(signum, self.on_signal)
 
-    def restore_signals(self):
+    def restore_signals(self) -> None:
         for signum, handler in self.previous.items():
             signal.signal(signum, handler)
 
-    def on_signal(self, signum, frame):
+    def on_signal(self, signum: int, frame: FrameType | None) -> None:
         self.request_stop()
 
-    def request_stop(self):
+    def request_stop(self) -> None:
         self.stop.set()
         if self.wake is not None:
             self.wake.trigger()
 
-    def serve(self, executor):
+    def serve(self, executor: Executor) -> None:
         """Side thread: the node's callbacks, blocking in rcl_wait until work or the wake-up."""
         name_native_thread()
         while not self.stop.is_set():
@@ -194,7 +203,9 @@ def _error(name, exc):
     print(f'{name}: error: {exc}', file=sys.stderr)
 
 
-def run_node(name, node_factory, args=None, *, errors=(), on_start=None):
+def run_node(name: str, node_factory: Callable[[], Node], args: Sequence[str] | None = None, *,
+             errors: tuple[type[BaseException], ...] = (),
+             on_start: Callable[[Node, threading.Event], object] | None = None) -> int:
     """Run a node from start to a clean shutdown; returns the process exit code."""
     import rclpy
     from rclpy.exceptions import (InvalidParameterTypeException,

@@ -9,12 +9,16 @@ The numbers are the `vibration` node's (vibration/direct, vibration/inner_1x, vi
 computed once, for the monitor and Foxglove alike. When no vibration node is on the graph after
 a few seconds the monitor hosts one itself (with --window), so it also works on its own.
 """
+from __future__ import annotations
+
 # First, before rclpy and numpy: a quiet Ctrl-C while the imports run (launch_guard.py).
 from dualrotor_ros.nodes import launch_guard  # noqa: F401
 import argparse
 import math
 import sys
+import threading
 import time
+from collections.abc import Sequence
 
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -31,7 +35,7 @@ from dualrotor_ros.nodes.node_help import plain_arguments
 VIBRATION_WAIT_S = 4.0   # discovery of a separately started vibration node
 
 
-def sensor_qos(depth):
+def sensor_qos(depth: int) -> QoSProfile:
     """qos_profile_sensor_data (best effort, volatile) with room for a burst of `depth`."""
     return QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.VOLATILE,
@@ -53,13 +57,13 @@ class Monitor(Node):
                                      lambda m, k=key: self.latest.__setitem__(k, m), 10)
         self.create_subscription(JointState, T.JOINT_STATES, self.on_joints, sensor_qos(10))
 
-    def on_joints(self, msg):
+    def on_joints(self, msg: JointState) -> None:
         self.speeds_rpm = [units.rad_s_to_rpm(w) for w in msg.velocity]
 
-    def vibration_published(self):
+    def vibration_published(self) -> bool:
         return self.count_publishers(T.VIBRATION['direct']) > 0
 
-    def run(self, stop):
+    def run(self, stop: threading.Event) -> None:
         """run_node's main thread: a dashboard every period until stopped or `count` shown.
         This node's callbacks run on the life cycle's executor thread; a hosted vibration node
         is spun here, between dashboards."""
@@ -84,25 +88,25 @@ class Monitor(Node):
         except BrokenPipeError:
             pass   # the reader of our output (e.g. `| head`) has gone
 
-    def host_vibration(self):
+    def host_vibration(self) -> None:
         from dualrotor_ros.nodes.vibration import Vibration   # analysis only if needed
         self.hosted = Vibration(window_s=self.window_s, period_s=self.period_s)
         self.hosted_executor = SingleThreadedExecutor(context=self.context)
         self.hosted_executor.add_node(self.hosted)
         self.get_logger().info('no vibration node on the graph: computing here')
 
-    def close(self):
+    def close(self) -> None:
         """run_node, after run() returned: the hosted vibration node goes first."""
         if self.hosted is not None:
             self.hosted_executor.shutdown()
             self.hosted.destroy_node()
 
     # -- dashboard -------------------------------------------------------------------------
-    def render(self):
+    def render(self) -> str:
         if 'direct' not in self.latest or self.speeds_rpm is None:
             return 'monitor: waiting for the rig and the vibration node (vibration/*, joint_states)'
         direct = self.latest['direct']
-        stamp = T.stamp_to_ns(direct.header.stamp.sec, direct.header.stamp.nanosec) * 1e-9
+        stamp = T.stamp_to_ns(direct.header.stamp.sec, direct.header.stamp.nanosec) * units.S_PER_NS
         speeds = '   '.join(f'{r} {w:8.1f} r/min' for r, w in zip(T.ROTORS, self.speeds_rpm))
         lines = [f'rig t = {stamp:10.3f} s   {speeds}',
                  f'{"probe":<16}{"direct":>16}' + ''.join(f'{"1X " + r:>24}' for r in T.ROTORS)]
@@ -119,7 +123,7 @@ class Monitor(Node):
             lines.append(row)
         return '\n'.join(lines)
 
-    def show(self):
+    def show(self) -> None:
         text = self.render()
         if self.plain:
             print(text + '\n', flush=True)
@@ -129,7 +133,7 @@ class Monitor(Node):
             self.shown += 1
 
 
-def main(args=None):
+def main(args: Sequence[str] | None = None) -> int:
     argv = namespaced_argv(args, 'monitor')
     p = argparse.ArgumentParser(prog='monitor', description=__doc__.split('\n\n')[0])
     p.add_argument('--window', type=float_in_range(1e-3, 3600.0, unit='s'), default=1.0,

@@ -16,6 +16,8 @@ catching up).
 
 A real-time factor of 0 runs flat out: every block is due at once.
 """
+from __future__ import annotations
+
 import math
 import time
 from dataclasses import dataclass
@@ -58,35 +60,35 @@ class Pacer:
             raise ValueError(f'real_time_factor must be finite and >= 0, got {rtf!r}')
         return float(rtf)
 
-    def reset_counters(self):
+    def reset_counters(self) -> None:
         self.late_blocks = 0
         self.slips = 0
         self.slipped_s = 0.0   # sim seconds given up at slips
         self.lag_s = 0.0       # wall seconds the last block was computed after it was due
 
     @property
-    def anchored(self):
+    def anchored(self) -> bool:
         return self.anchor_wall is not None
 
     @property
-    def block_wall_period(self):
+    def block_wall_period(self) -> float:
         """Wall seconds per block at the current rate (0 flat out)."""
         return self.block_samples / (self.sample_rate * self.rtf) if self.rtf > 0 else 0.0
 
-    def anchor(self, sample_index, now=None):
+    def anchor(self, sample_index: int, now: float | None = None) -> None:
         """Restart the schedule: the block starting at sample_index is due one block period
         from now (start, resume after a pause, reset, slip, rate change)."""
         self.anchor_wall = self.clock() if now is None else now
         self.anchor_sample = int(sample_index)
         self.lag_s = 0.0
 
-    def set_rate(self, real_time_factor, sample_index):
+    def set_rate(self, real_time_factor: float, sample_index: int) -> None:
         """A new real-time factor from the current sample on (no catch-up, no jump)."""
         self.rtf = self._check_rtf(real_time_factor)
         if self.anchored:
             self.anchor(sample_index)
 
-    def behind_s(self, sample_index, now=None):
+    def behind_s(self, sample_index: int, now: float | None = None) -> float:
         """Sim seconds between the schedule at `now` and sample_index (the next sample to
         step): 0 to one block when keeping up, more while catching up; 0 unanchored or flat out."""
         if not self.anchored or self.rtf == 0:
@@ -95,14 +97,14 @@ class Pacer:
         scheduled = (now - self.anchor_wall) * self.rtf + self.anchor_sample / self.sample_rate
         return scheduled - sample_index / self.sample_rate
 
-    def due(self, sample_index):
+    def due(self, sample_index: int) -> float:
         """Wall time at which the block starting at sample_index is due (its end in sim time)."""
         if self.rtf == 0:
             return self.anchor_wall
         samples = sample_index - self.anchor_sample + self.block_samples
         return self.anchor_wall + samples / (self.sample_rate * self.rtf)
 
-    def next(self, sample_index):
+    def next(self, sample_index: int) -> Decision:
         """Decision for the block starting at sample_index (anchors on the first call)."""
         if not self.anchored:
             self.anchor(sample_index)

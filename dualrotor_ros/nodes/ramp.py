@@ -25,12 +25,16 @@ drive.max_speed or an outer ramp while drive.speed_ratio > 0 is refused before a
 --wall-clock instead streams setpoints at --publish-rate Hz, timed by the wall clock (a rig at
 real time then follows the rate only as well as the host keeps it in real time).
 """
+from __future__ import annotations
+
 # First, before rclpy and numpy: a quiet Ctrl-C while the imports run (launch_guard.py).
 from dualrotor_ros.nodes import launch_guard  # noqa: F401
 import argparse
 import math
 import sys
 import time
+from collections.abc import Sequence
+from typing import Any
 
 import rclpy
 import yaml
@@ -46,7 +50,7 @@ from dualrotor_ros.tools.cliargs import (YamlFileError, existing_file, float_in_
                                          load_yaml_file, positive_float)
 from dualrotor_ros.nodes.lifecycle import (ArgumentError, init_rclpy, install_tool_signals,
                                            raise_if_stopped)
-from dualrotor_ros.contract.units import RAD_S_PER_RPM, RPM_PER_RAD_S
+from dualrotor_ros.contract.units import RAD_S_PER_RPM, RPM_PER_RAD_S, S_PER_NS
 from dualrotor_ros.tools.fleet import NAMESPACE_HELP, namespaced_argv
 
 
@@ -54,7 +58,7 @@ class ProfileError(ValueError):
     pass
 
 
-def parse_profile(steps):
+def parse_profile(steps: object) -> list[dict[str, Any]]:
     """Validate a profile (list of ramp/dwell dicts) -> list of normalised step dicts."""
     if not isinstance(steps, list) or not steps:
         raise ProfileError('a profile is a non-empty YAML list of steps')
@@ -93,7 +97,7 @@ def _number(step, key, i):
     return float(value)
 
 
-def ramp_value(from_rpm, to_rpm, rate_rpm_per_s, elapsed_s):
+def ramp_value(from_rpm: float, to_rpm: float, rate_rpm_per_s: float, elapsed_s: float) -> float:
     """Setpoint (r/min) of a linear ramp elapsed_s after its start."""
     step = rate_rpm_per_s * max(elapsed_s, 0.0)   # a rig reset moves its clock back
     if to_rpm >= from_rpm:
@@ -105,7 +109,7 @@ class RigError(RuntimeError):
     """The rig refuses or loses the ramp (one line, exit 1)."""
 
 
-def ramp_end_time(t0, w0, t1, target, rate):
+def ramp_end_time(t0: float, w0: float, t1: float, target: float, rate: float) -> float:
     """Sim instant a linear ramp at `rate` reached `target`, from the last speed before it
     (w0 at t0) and the first sample at the target (t1): within [t0, t1]."""
     return min(max(t0 + abs(target - w0) / rate, t0), t1)
@@ -137,30 +141,30 @@ class Ramp(Node):
             depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
             reliability=ReliabilityPolicy.RELIABLE))
 
-    def on_joints(self, msg):
+    def on_joints(self, msg: JointState) -> None:
         self.speeds_rpm = [abs(w) * RPM_PER_RAD_S for w in msg.velocity]
-        stamp = T.stamp_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec) * 1e-9
+        stamp = T.stamp_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec) * S_PER_NS
         self.joints.append((stamp, [abs(w) for w in msg.velocity]))
 
-    def on_clock(self, msg):
-        t = T.stamp_to_ns(msg.clock.sec, msg.clock.nanosec) * 1e-9
+    def on_clock(self, msg: Clock) -> None:
+        t = T.stamp_to_ns(msg.clock.sec, msg.clock.nanosec) * S_PER_NS
         if self.clock_s is not None and t < self.clock_s:
             self.reset_seen = True
         self.clock_s = t
 
-    def on_info(self, msg):
+    def on_info(self, msg: String) -> None:
         try:
             self.limits = yaml.safe_load(msg.data)['parameters']
         except (yaml.YAMLError, KeyError, TypeError):
             pass
 
-    def spin_for(self, seconds):
+    def spin_for(self, seconds: float) -> None:
         end = time.monotonic() + seconds
         while time.monotonic() < end:
             raise_if_stopped()
             rclpy.spin_once(self, timeout_sec=min(0.05, max(0.0, end - time.monotonic())))
 
-    def wait_for_rig(self, timeout):
+    def wait_for_rig(self, timeout: float) -> bool:
         """Until the rig subscribes to our topics and its speeds, clock and limits are known."""
         pubs = self.pubs if self.wall_clock else self.ramp_pubs
         deadline = time.monotonic() + timeout
@@ -174,7 +178,7 @@ class Ramp(Node):
                 return True
         return False
 
-    def check_limits(self):
+    def check_limits(self) -> None:
         """Every step against the rig's drive limits, before anything is sent."""
         top = self.limits['drive.max_speed'] * RPM_PER_RAD_S
         accel = self.limits['drive.max_acceleration'] * RPM_PER_RAD_S
@@ -192,10 +196,10 @@ class Ramp(Node):
                 raise RigError(f'step {i + 1}: the outer rotor follows the inner one '
                                f"(drive.speed_ratio = {self.limits['drive.speed_ratio']:g})")
 
-    def publish(self, rotor, rpm):
+    def publish(self, rotor: str, rpm: float) -> None:
         self.pubs[rotor].publish(Float64(data=rpm * RAD_S_PER_RPM))
 
-    def run(self):
+    def run(self) -> None:
         if not self.wall_clock:
             self.check_limits()
         end_s = None    # rig time the last ramp ended (a dwell counts from there)
@@ -209,12 +213,12 @@ class Ramp(Node):
                 end_s = self.rig_ramp(step)
 
     # -- on the rig's clock (the rig runs the ramp) ----------------------------------------
-    def rig_time(self):
+    def rig_time(self) -> float:
         if self.reset_seen:
             raise RigError('the rig was reset (its clock went back) during the profile')
         return self.clock_s
 
-    def hold(self, seconds, since=None):
+    def hold(self, seconds: float, since: float | None = None) -> float | None:
         """Until `seconds` past `since` (default: now) on the rig's clock (or the wall clock)."""
         if self.wall_clock:
             self.spin_for(seconds)
@@ -224,7 +228,7 @@ class Ramp(Node):
             self.spin_for(self.period)
         return start + seconds
 
-    def go_to(self, rotor, target, rate=None):
+    def go_to(self, rotor: str, target: float, rate: float | None = None) -> float:
         """Send a setpoint (rate None: the rig's drive limit) or a ramp request and wait until
         joint_states shows the rotor at the target; returns the sim time it got there."""
         r = T.ROTORS.index(rotor)
@@ -258,7 +262,7 @@ class Ramp(Node):
             if len(self.joints) > 1000:
                 self.joints = self.joints[-2:]
 
-    def rig_ramp(self, step):
+    def rig_ramp(self, step: dict[str, Any]) -> float:
         rotor = step['rotor']
         if step['from_rpm'] is not None:
             self.get_logger().info(f"{rotor}: to {step['from_rpm']:.0f} r/min first")
@@ -270,7 +274,7 @@ class Ramp(Node):
                                f'rig time, run by the rig)')
         return self.go_to(rotor, to_rpm * RAD_S_PER_RPM, rate * RAD_S_PER_RPM)
 
-    def hold_here(self):
+    def hold_here(self) -> None:
         """Interrupted: the rig would run a ramp request on to its target; hold the rotor at
         the speed it has reached instead (a plain setpoint, as a streamed ramp stops)."""
         if self.active is None or self.speeds_rpm is None:
@@ -282,7 +286,7 @@ class Ramp(Node):
             rclpy.spin_once(self, timeout_sec=0.05)
 
     # -- on the wall clock (setpoints streamed from here) ----------------------------------
-    def stream_ramp(self, step):
+    def stream_ramp(self, step: dict[str, Any]) -> None:
         rotor = step['rotor']
         start_rpm = step['from_rpm']
         if start_rpm is None:
@@ -314,7 +318,7 @@ MAX_PUBLISH_RATE_HZ = 1000.0
 MAX_TIMEOUT_S = 86400.0
 
 
-def build_parser():
+def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog='ramp', description=__doc__.split('\n\n')[0])
     speed = float_in_range(0.0, MAX_RPM, unit='r/min')
     p.add_argument('--rotor', choices=T.ROTORS, default='inner')
@@ -337,7 +341,7 @@ def build_parser():
     return p
 
 
-def load_profile(path):
+def load_profile(path: str) -> list[dict[str, Any]]:
     """A profile file -> steps; every problem is one ProfileError line naming the file."""
     try:
         content = load_yaml_file(path, '--profile')
@@ -349,7 +353,7 @@ def load_profile(path):
         raise ProfileError(f'--profile {path}: {exc}') from None
 
 
-def steps_from_args(a):
+def steps_from_args(a: argparse.Namespace) -> list[dict[str, Any]]:
     if a.profile:
         return load_profile(a.profile)
     if a.coast_down:
@@ -364,7 +368,7 @@ def steps_from_args(a):
     return parse_profile([step])
 
 
-def main(args=None):
+def main(args: Sequence[str] | None = None) -> int:
     argv = namespaced_argv(args, 'ramp')
     a = build_parser().parse_args(rclpy.utilities.remove_ros_args(argv)[1:])
     try:

@@ -10,12 +10,16 @@ time is published on /clock at HZ (for subscribers with use_sim_time). The same 
 parameters: bag, rate, start_offset_s, loop, topics, clock_hz (0 = off), delay_s,
 wait_for_subscribers.
 """
+from __future__ import annotations
+
 # First, before rclpy and numpy: a quiet Ctrl-C while the imports run (launch_guard.py).
 from dualrotor_ros.nodes import launch_guard  # noqa: F401
 import math
 import sys
 import threading
 import time
+from collections.abc import Sequence
+from typing import Any
 
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
@@ -26,6 +30,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rosgraph_msgs.msg import Clock
 
 from dualrotor_ros.contract import topics as contract
+from dualrotor_ros.contract.units import NS_PER_S
 from dualrotor_ros.bag.cli import OneLineArgumentParser
 from dualrotor_ros.bag.errors import BagError
 from dualrotor_ros.bag.reader import open_bag
@@ -49,7 +54,7 @@ OPTIONS = {'rate': '--rate', 'start_offset_s': '--start-offset', 'clock_hz': '--
            'delay_s': '--delay'}
 
 
-def check_setting(name, value):
+def check_setting(name: str, value: object) -> float:
     """The setting as float; BagError naming it (parameter and option) if out of range."""
     low, high, low_ok = LIMITS[name]
     where = f'{name} ({OPTIONS[name]})'
@@ -89,10 +94,10 @@ class Replay(Node):
         self.loop = param('loop').value
         self.wait_for_subscribers = param('wait_for_subscribers').value
         self.bag = open_bag(path)
-        if settings['start_offset_s'] * 1e9 > self.bag.duration_ns:
+        if settings['start_offset_s'] * NS_PER_S > self.bag.duration_ns:
             raise BagError(f'start_offset_s (--start-offset) {settings["start_offset_s"]:g} s is '
-                           f'past the end of {path} ({self.bag.duration_ns / 1e9:g} s long)')
-        self.start_offset_ns = int(settings['start_offset_s'] * 1e9)
+                           f'past the end of {path} ({self.bag.duration_ns / NS_PER_S:g} s long)')
+        self.start_offset_ns = int(settings['start_offset_s'] * NS_PER_S)
         available = self.bag.topics()
         try:
             wanted = param('topics').value
@@ -129,7 +134,7 @@ class Replay(Node):
         self.published = 0
         self.completed = False
 
-    def await_subscribers(self):
+    def await_subscribers(self) -> bool:
         deadline = time.monotonic() + SUBSCRIBER_WAIT_S
         while time.monotonic() < deadline and not self.stop.is_set():
             if all(p.get_subscription_count() for p in self.publishers_by_topic.values()):
@@ -138,7 +143,7 @@ class Replay(Node):
         self.get_logger().warn('not every topic has a subscriber; playing anyway')
         return False
 
-    def run(self, stop):
+    def run(self, stop: threading.Event) -> None:
         """run_node's main thread: play until done or stopped."""
         self.stop = stop
         self.play()
@@ -146,7 +151,7 @@ class Replay(Node):
         if self.completed:
             self.await_acknowledgements()
 
-    def await_acknowledgements(self):
+    def await_acknowledgements(self) -> None:
         """Before the node goes, let reliable subscribers take what was sent: destroying a
         writer drops the samples a slow reader has not acknowledged yet (a burst of a bag's
         messages at one log time on a loaded host). Bounded, and a signal ends it."""
@@ -156,11 +161,11 @@ class Replay(Node):
                 if pub.wait_for_all_acked(Duration(seconds=0.2)):
                     break
 
-    def close(self):
+    def close(self) -> None:
         self.get_logger().info(f'replayed {self.published} messages'
                                + ('' if self.completed else ' (stopped)'))
 
-    def play(self):
+    def play(self) -> None:
         """Play the bag (repeatedly with loop) until done or the context shuts down."""
         if self.wait_for_subscribers:
             self.await_subscribers()
@@ -170,9 +175,9 @@ class Replay(Node):
             if not self.loop:
                 break
 
-    def play_once(self):
+    def play_once(self) -> None:
         start_ns = self.bag.start_time_ns + self.start_offset_ns
-        clock_period_ns = int(1e9 / self.clock_hz) if self.clock_pub else None
+        clock_period_ns = int(NS_PER_S / self.clock_hz) if self.clock_pub else None
         next_clock_ns = start_ns
         anchor = time.monotonic_ns()
 
@@ -196,18 +201,18 @@ class Replay(Node):
             self.clock_pub.publish(_clock(self.bag.end_time_ns))
 
     def _sleep_until(self, target_ns):
-        delay = (target_ns - time.monotonic_ns()) / 1e9
+        delay = (target_ns - time.monotonic_ns()) / NS_PER_S
         if delay > 0:
             self.stop.wait(delay)
 
 
 def _clock(ns):
     msg = Clock()
-    msg.clock.sec, msg.clock.nanosec = divmod(ns, 1_000_000_000)
+    msg.clock.sec, msg.clock.nanosec = divmod(ns, NS_PER_S)
     return msg
 
 
-def parse_args(argv):
+def parse_args(argv: Sequence[str]) -> dict[str, Any]:
     parser = OneLineArgumentParser(prog='replay', description=__doc__.split('\n')[0])
     parser.add_argument('bag', nargs='?', help='bag directory or .mcap file')
     parser.add_argument('--rate', type=float)
@@ -220,7 +225,7 @@ def parse_args(argv):
     return vars(parser.parse_args(argv))
 
 
-def main(args=None):
+def main(args: Sequence[str] | None = None) -> int:
     argv = list(sys.argv if args is None else args)
     # plain_arguments, not rclpy's remove_ros_args: that parses (and raises on) params files.
     overrides = parse_args(plain_arguments(argv))

@@ -60,6 +60,8 @@ next block (the kernel releases the GIL): flat out, the stepping thread does lit
 physics. The executor (another thread) only serves setpoints, services, parameters and the 1 Hz
 diagnostics, blocking until one of them has work.
 """
+from __future__ import annotations
+
 # First, before rclpy and numpy: a quiet Ctrl-C while the imports run (launch_guard.py).
 from dualrotor_ros.nodes import launch_guard  # noqa: F401
 import contextlib
@@ -69,10 +71,12 @@ import queue
 import sys
 import threading
 import time
+from collections.abc import Iterator, Sequence
 
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.event_handler import PublisherEventCallbacks
+from rclpy.event_handler import PublisherEventCallbacks, QoSOfferedIncompatibleQoSInfo
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState, PointCloud2, TimeReference
@@ -83,6 +87,7 @@ from dualrotor_ros.contract import streams as S
 from dualrotor_ros.contract import topics as T
 from dualrotor_ros.model.faults import FaultLog
 from dualrotor_ros.model import PARAMETER_SPECS, ParameterError, SimulationDiverged, Simulator
+from dualrotor_ros.model.simulator import Block
 from dualrotor_ros.model.statics import StaticSolveError
 from dualrotor_ros.nodes.lifecycle import name_native_thread, run_node
 from dualrotor_ros.nodes.rig_diagnostics import RigDiagnostics
@@ -141,7 +146,7 @@ class Rig(Node):
             f'{", ".join(self.sim.probe_names)}; speeds {w[0]:.0f}/{w[1]:.0f} r/min; '
             f'real-time factor {rtf:g}' + (' (as fast as possible)' if not rtf else ''))
 
-    def create_streams(self, publish_rate):
+    def create_streams(self, publish_rate: float) -> None:
         """The publishers: the sample streams, keyphasors and /clock; rig_info and faults."""
         events = QoSProfile(depth=100)   # several per block: keep a burst for a slow reader
         # A reliable keep-last writer drops its oldest unacknowledged sample when the history is
@@ -173,7 +178,7 @@ class Rig(Node):
         self.pub_info = self.create_publisher(String, T.RIG_INFO, latched)
         self.pub_faults = self.create_publisher(String, T.FAULTS, latched)
 
-    def create_inputs(self):
+    def create_inputs(self) -> None:
         """Speed setpoints and ramps per rotor, ~/reset and ~/pause."""
         for rotor in T.ROTORS:
             self.create_subscription(Float64, T.SPEED_SETPOINT[rotor],
@@ -184,15 +189,15 @@ class Rig(Node):
         self.create_service(SetBool, '~/pause', self.on_pause)
 
     @property
-    def rtf(self):
+    def rtf(self) -> float:
         return self.pacer.rtf
 
-    def on_incompatible_qos(self, event):
+    def on_incompatible_qos(self, event: QoSOfferedIncompatibleQoSInfo) -> None:
         self.get_logger().warn(f'a subscriber to {T.DISPLACEMENT} asks for QoS this publisher '
                                f'does not offer (policy {event.last_policy_kind})')
 
     # -- life cycle (dualrotor_ros.nodes.lifecycle) ----------------------------------------
-    def start(self, stop):
+    def start(self, stop: threading.Event) -> None:
         self.sender = threading.Thread(target=self.send_loop, name='rig-publishing',
                                        daemon=True)
         self.sender.start()
@@ -200,7 +205,7 @@ class Rig(Node):
                                         daemon=True)
         self.stepper.start()
 
-    def close(self):
+    def close(self) -> None:
         """No block after this returns (shutdown); the blocks computed are all published."""
         self.stopping = True
         self.wake.set()
@@ -211,12 +216,12 @@ class Rig(Node):
             self.sender.join(timeout=10.0)
 
     # -- stepping (its own thread) ---------------------------------------------------------
-    def reset_counters(self):
+    def reset_counters(self) -> None:
         self.pacer.reset_counters()
         self.diagnostics.reset(self.sim.sample_index)
         self.last_warning = -math.inf
 
-    def hold_for_subscribers(self):
+    def hold_for_subscribers(self) -> None:
         self.get_logger().info(f'wait_for_subscribers: holding at t = 0 until a subscriber to '
                                f'{T.DISPLACEMENT} is matched')
         while not self.stopping and self.pub_displacement.get_subscription_count() == 0:
@@ -225,7 +230,7 @@ class Rig(Node):
         if not self.stopping:
             self.get_logger().info(f'{T.DISPLACEMENT} has a subscriber: starting')
 
-    def step_loop(self):
+    def step_loop(self) -> None:
         """Advance and publish every block when it is due; sleep (woken early by pause,
         resume, reset, a rate change or shutdown) when none is."""
         name_native_thread()
@@ -263,7 +268,7 @@ class Rig(Node):
                 # lock block after block and a setpoint or service waits until it caught up.
                 time.sleep(0)
 
-    def report_slip(self, lag_s):
+    def report_slip(self, lag_s: float) -> None:
         """Too far behind: sim time falls behind wall time (no sample is dropped)."""
         now = time.monotonic()
         if now - self.last_warning > WARN_INTERVAL_S:
@@ -273,11 +278,11 @@ class Rig(Node):
                 f'slipping (sim time falls behind wall time; {self.pacer.slipped_s:.3f} s '
                 f'so far)')
 
-    def advance_and_publish(self):
+    def advance_and_publish(self) -> None:
         """One block under the lock: model, then every stream of it, in that order."""
         self.publish_block(self.advance())
 
-    def advance(self):
+    def advance(self) -> Block | None:
         """The next block, or None if the model diverged (reported once)."""
         try:
             t0 = time.perf_counter()
@@ -289,7 +294,7 @@ class Rig(Node):
             self.get_logger().error(f'{exc}; nothing is published until ~/reset')
             return None
 
-    def publish_block(self, block):
+    def publish_block(self, block: Block | None) -> None:
         """Queue a copy of the block (the simulator's arrays are overwritten by the next
         advance) for the publishing thread; waits while the outbox is full."""
         if block is None:
@@ -297,7 +302,7 @@ class Rig(Node):
         self.diagnostics.add_block(block)
         self.outbox.put((block.detached(), self.publish_clock))
 
-    def send_loop(self):
+    def send_loop(self) -> None:
         """The publishing thread: every queued block serialised (the builder's templates are
         this thread's alone) and published, in order, until None."""
         name_native_thread()
@@ -318,7 +323,7 @@ class Rig(Node):
             finally:
                 self.outbox.task_done()
 
-    def flush(self):
+    def flush(self) -> None:
         """Wait until every block computed so far is published (under the lock: a service's
         answer then follows the blocks before it, as when the stepping thread published)."""
         if self.sender is not None and self.sender.is_alive():
@@ -326,7 +331,7 @@ class Rig(Node):
 
     # -- inputs (executor thread) ----------------------------------------------------------
     @contextlib.contextmanager
-    def control(self):
+    def control(self) -> Iterator[None]:
         """The lock, for the executor's callbacks: flags the wait, so that a stepping thread
         that is catching up (or flat out) yields to it, and only then."""
         self.control_waiting += 1
@@ -336,7 +341,7 @@ class Rig(Node):
         finally:
             self.control_waiting -= 1
 
-    def on_setpoint(self, rotor, msg):
+    def on_setpoint(self, rotor: str, msg: Float64) -> None:
         with self.control():
             try:
                 # Back to the drive's limit after a ramp request.
@@ -347,7 +352,7 @@ class Rig(Node):
                 w = self.sim.setpoints[T.ROTORS.index(rotor)]
                 self.get_logger().warn(f'{exc}; keeping {w:.6g} rad/s')
 
-    def on_ramp(self, rotor, msg):
+    def on_ramp(self, rotor: str, msg: Float64MultiArray) -> None:
         r = T.ROTORS.index(rotor)
         with self.control():
             w = self.sim.setpoints[r]
@@ -373,7 +378,7 @@ class Rig(Node):
         self.get_logger().info(f'{rotor} ramp: {speed:.6g} -> {target:.6g} rad/s at '
                                f'{rate:.6g} rad/s^2 from t = {self.sim.time:.6f} s')
 
-    def restore_ramps(self):
+    def restore_ramps(self) -> None:
         """Re-apply the ramp rates in force (a parameter update resets every rotor's rate to
         drive.max_acceleration), under the lock."""
         for r, rotor in enumerate(T.ROTORS):
@@ -384,7 +389,7 @@ class Rig(Node):
                 except ParameterError:   # e.g. the outer rotor now follows a speed ratio
                     self.ramp_rates[r] = None
 
-    def on_reset(self, request, response):
+    def on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         with self.control():
             self.flush()
             self.sim.reset()
@@ -402,7 +407,7 @@ class Rig(Node):
         self.get_logger().info(response.message)
         return response
 
-    def on_pause(self, request, response):
+    def on_pause(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
         with self.control():
             self.flush()
             if self.paused and not request.data:
@@ -418,7 +423,7 @@ class Rig(Node):
         self.get_logger().info(response.message)
         return response
 
-    def on_set_parameters(self, params):
+    def on_set_parameters(self, params: Sequence[Parameter]) -> SetParametersResult:
         model = {p.name: p.value for p in params if p.name in PARAMETER_SPECS}
         rtf = next((p.value for p in params if p.name == 'real_time_factor'), None)
         if rtf is not None and not math.isfinite(rtf):
@@ -449,18 +454,18 @@ class Rig(Node):
         return SetParametersResult(successful=True)
 
     # -- status ----------------------------------------------------------------------------
-    def publish_info(self):
+    def publish_info(self) -> None:
         with self.control():
             text = S.rig_info_text(self.sim, self.builder, self.scenario)
         self.pub_info.publish(S.string_message(text))
 
-    def publish_faults(self):
+    def publish_faults(self) -> None:
         with self.control():
             text = self.fault_log.text()
         self.pub_faults.publish(S.string_message(text))
 
 
-def start(node, stop):
+def start(node: Rig, stop: threading.Event) -> None:
     # Everything loaded so far out of the collector's reach: a full collection over it stalls
     # the stream.
     gc.collect()
@@ -468,7 +473,7 @@ def start(node, stop):
     node.start(stop)
 
 
-def main(args=None):
+def main(args: Sequence[str] | None = None) -> int:
     from dualrotor_ros.tools.fleet import namespaced_argv  # the clock follows the namespace
     return run_node('rig', Rig, namespaced_argv(args, 'rig'),
                     errors=(ParameterError, S.StreamConfigError, StaticSolveError),

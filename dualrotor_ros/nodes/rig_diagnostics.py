@@ -1,7 +1,10 @@
 """The rig's 1 Hz diagnostics (diagnostic_msgs on /diagnostics): over each window between two
 messages the achieved real-time factor, the model's share of the wall clock, slips and the
 peak contact load per bearing; the lag, speeds and setpoints at its end."""
+from __future__ import annotations
+
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -9,7 +12,10 @@ from rclpy.clock import Clock, ClockType
 from rclpy.qos import QoSProfile
 
 from dualrotor_ros.contract import topics as T
-from dualrotor_ros.contract.units import RPM_PER_RAD_S
+from dualrotor_ros.contract.units import NS_PER_S, RPM_PER_RAD_S
+
+if TYPE_CHECKING:
+    from dualrotor_ros.model.simulator import Block
 
 
 class RigDiagnostics:
@@ -26,12 +32,12 @@ class RigDiagnostics:
         steady = Clock(clock_type=ClockType.STEADY_TIME)   # wall time, whatever use_sim_time
         rig.create_timer(1.0, self.publish, clock=steady)
 
-    def reset(self, sample):
+    def reset(self, sample: int) -> None:
         self.slips = 0
         self.open_window(sample)
         self.peak_load = np.zeros(4)
 
-    def open_window(self, sample=None, now=None):
+    def open_window(self, sample: int | None = None, now: float | None = None) -> None:
         """Start the window (achieved rate, model_time_share) now; from `sample` too if given,
         else the window keeps counting samples from where it did."""
         self.wall = time.monotonic() if now is None else now
@@ -39,10 +45,10 @@ class RigDiagnostics:
         if sample is not None:
             self.sample = sample
 
-    def add_block(self, block):
+    def add_block(self, block: Block) -> None:
         np.maximum(self.peak_load, block.contact_load.max(axis=0), out=self.peak_load)
 
-    def publish(self):
+    def publish(self) -> None:
         rig = self.rig
         with rig.control():
             pacer, sim, builder = rig.pacer, rig.sim, rig.builder
@@ -94,5 +100,5 @@ class RigDiagnostics:
                                   message=message, hardware_id='dualrotor_rig',
                                   values=[KeyValue(key=k, value=v) for k, v in values.items()])
         msg = DiagnosticArray(status=[status])
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, NS_PER_S)
         self.pub.publish(msg)

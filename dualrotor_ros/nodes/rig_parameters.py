@@ -1,16 +1,28 @@
 """The rig's ROS parameters: one per model key (its spec as the descriptor: unit, range,
 read-only unless it may change on a running rig) and the node's own (scenario, rates, clock),
 and the model they give."""
+from __future__ import annotations
+
 import warnings
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Protocol
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
 from dualrotor_ros.model import PARAMETER_SPECS, Simulator, load_parameters
-from dualrotor_ros.model.parameters import StepSizeWarning
+from dualrotor_ros.model.parameters import ModelParameters, ParameterSpec, StepSizeWarning
+
+if TYPE_CHECKING:
+    from rclpy.node import Node
 
 
-def model_descriptor(spec):
+class Logger(Protocol):
+    """What model_from needs of a node's logger (rclpy's is in rclpy.impl)."""
+
+    def warn(self, message: str) -> object: ...
+
+
+def model_descriptor(spec: ParameterSpec) -> ParameterDescriptor:
     low = '[' if spec.low_inclusive else '('
     text = f'{spec.description} [{spec.unit}], allowed {low}{spec.low:g}, {spec.high:g}]'
     if spec.choices:
@@ -26,7 +38,8 @@ def model_descriptor(spec):
     return ParameterDescriptor(description=text, read_only=not spec.runtime, **rng)
 
 
-def node_descriptor(text, low=None, high=None, read_only=True):
+def node_descriptor(text: str, low: float | None = None, high: float | None = None,
+                    read_only: bool = True) -> ParameterDescriptor:
     rng = {}
     if low is not None:
         rng['floating_point_range'] = [FloatingPointRange(from_value=low, to_value=high,
@@ -47,7 +60,7 @@ class RigSettings:
     wait_for_subscribers: bool
 
 
-def declare_parameters(node):
+def declare_parameters(node: Node) -> RigSettings:
     """Declare every parameter of the rig on `node`; returns their values."""
     scenario = node.declare_parameter('scenario', 'S2', node_descriptor(
         'model scenario of config/scenarios.yaml the parameters start from')).value
@@ -76,7 +89,8 @@ def declare_parameters(node):
                        wait_for_subscribers)
 
 
-def model_from(settings, logger):
+def model_from(settings: RigSettings,
+               logger: Logger) -> tuple[ModelParameters, Simulator]:
     """(parameter set, Simulator): the scenario's set with what the ROS parameters change (as
     `dualrotor simulate --set` does: the same set, in the same order, in rig_info). A step-size
     warning becomes one log line, not a Python warning on stderr."""

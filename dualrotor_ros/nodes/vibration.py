@@ -20,11 +20,14 @@ lost block only shortens the window); the 1X vector is dualrotor_ros.analysis.ve
 per-revolution fit (all probes in one solve per turn), vector-averaged over the window's
 turns.
 """
+from __future__ import annotations
+
 # First, before rclpy and numpy: a quiet Ctrl-C while the imports run (launch_guard.py).
 from dualrotor_ros.nodes import launch_guard  # noqa: F401
 import collections
 import math
 import sys
+from collections.abc import Sequence
 
 import numpy as np
 import yaml
@@ -48,14 +51,15 @@ from dualrotor_ros.nodes.node_help import print_help_if_asked
 DRAIN_PERIOD_S = 0.05
 
 
-def sensor_qos(depth):
+def sensor_qos(depth: int) -> QoSProfile:
     """qos_profile_sensor_data (best effort, volatile) with room for a burst of `depth`."""
     return QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.VOLATILE,
                       history=HistoryPolicy.KEEP_LAST, depth=depth)
 
 
-def synchronous_vectors(t, x, kp_times):
+def synchronous_vectors(t: np.ndarray, x: np.ndarray,
+                        kp_times: np.ndarray) -> tuple[list[float], list[float]]:
     """1X vectors of every column of x (n, p) against once-per-turn times over the window's
     whole turns, one least-squares solve per turn for all probes: (amplitudes m pk-pk (p,),
     phase lags rad (p,)), NaN without two keyphasors in the window."""
@@ -71,12 +75,12 @@ def synchronous_vectors(t, x, kp_times):
             [math.radians(float(lag_deg)) for _, lag_deg in means])
 
 
-def stations(names):
+def stations(names: Sequence[str]) -> list[str]:
     """Probe-pair stations: 'inner_disk' for inner_disk_x + inner_disk_y, in probe order."""
     return [n[:-2] for n in names if n.endswith('_x') and n[:-2] + '_y' in names]
 
 
-def positive(text, low=1e-3, high=3600.0):
+def positive(text: str, low: float = 1e-3, high: float = 3600.0) -> ParameterDescriptor:
     return ParameterDescriptor(description=text, floating_point_range=[FloatingPointRange(
         from_value=low, to_value=high, step=0.0)])
 
@@ -115,16 +119,16 @@ class Vibration(Node):
         self.create_timer(orbit_period_s, self.publish_orbits, clock=steady)
 
     # -- intake ----------------------------------------------------------------------------
-    def on_info(self, msg, _info=None):
+    def on_info(self, msg: String, _info: dict | None = None) -> None:
         try:
             rate = float(yaml.safe_load(msg.data)['sample_rate'])
         except (yaml.YAMLError, KeyError, TypeError, ValueError):
             self.get_logger().warn('rig_info without a readable sample_rate: ignored')
             return
         if math.isfinite(rate) and rate > 0:
-            self.sample_period_ns = int(round(1e9 / rate))
+            self.sample_period_ns = int(round(units.NS_PER_S / rate))
 
-    def on_block(self, msg, _info=None):
+    def on_block(self, msg: PointCloud2, _info: dict | None = None) -> None:
         layout = T.PointCloudLayout(tuple(f.name for f in msg.fields))
         if layout.field_names != self.names:
             self.names = layout.field_names
@@ -138,64 +142,64 @@ class Vibration(Node):
         except ValueError:
             return   # not the rig's layout (one FLOAT64 per probe)
         self.blocks.append((stamp, samples))
-        keep = int(2 * max(self.window_s, self.orbit_span_s) * 1e9)
+        keep = int(2 * max(self.window_s, self.orbit_span_s) * units.NS_PER_S)
         while self.blocks and self.blocks[-1][0] - self.blocks[0][0] > keep:
             self.blocks.popleft()
 
-    def on_keyphasor(self, rotor, msg):
+    def on_keyphasor(self, rotor: str, msg: TimeReference) -> None:
         kp = self.keyphasors[rotor]
         stamp = T.stamp_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
         if kp and stamp < kp[-1]:
             kp.clear()
         kp.append(stamp)
-        while kp[-1] - kp[0] > 3 * self.window_s * 1e9:
+        while kp[-1] - kp[0] > 3 * self.window_s * units.NS_PER_S:
             kp.popleft()
 
-    def create_orbit_publishers(self):
+    def create_orbit_publishers(self) -> None:
         for station in stations(self.names):
             if station not in self.pub_orbit:
                 self.pub_orbit[station] = self.create_publisher(
                     PolygonStamped, f'{T.ORBIT_NAMESPACE}/{station}', 10)
 
     # -- numbers ---------------------------------------------------------------------------
-    def window(self, span_s):
+    def window(self, span_s: float) -> tuple[np.ndarray, np.ndarray]:
         """(t s, x (n, p)) of the latest contiguous blocks spanning up to span_s."""
         period = self.sample_period_ns
         blocks = list(self.blocks)
         run = [blocks[-1]]
         span_ns = len(blocks[-1][1]) * period
         for stamp, x in reversed(blocks[:-1]):
-            if span_ns >= span_s * 1e9 or stamp + len(x) * period != run[-1][0]:
+            if span_ns >= span_s * units.NS_PER_S or stamp + len(x) * period != run[-1][0]:
                 break
             run.append((stamp, x))
             span_ns += len(x) * period
         run.reverse()
-        t = np.concatenate([(s + np.arange(len(x)) * period) * 1e-9 for s, x in run])
+        t = np.concatenate([(s + np.arange(len(x)) * period) * units.S_PER_NS for s, x in run])
         return t, np.concatenate([x for _, x in run])
 
-    def ready(self):
+    def ready(self) -> bool:
         return self.sample_period_ns is not None and bool(self.blocks)
 
-    def compute(self):
+    def compute(self) -> tuple[int, list[float], dict[str, tuple[list[float], list[float]]]] | None:
         """(stamp ns, direct (p,), {rotor: (amplitudes (p,), lags (p,))}) or None."""
         if not self.ready():
             return None
         t, x = self.window(self.window_s)
-        kp = {r: np.array(self.keyphasors[r], dtype=np.int64) * 1e-9 for r in T.ROTORS}
+        kp = {r: np.array(self.keyphasors[r], dtype=np.int64) * units.S_PER_NS for r in T.ROTORS}
         vectors = {}
         for rotor in T.ROTORS:
             vectors[rotor] = synchronous_vectors(t, x, kp[rotor])
-        stamp_ns = int(round(t[-1] * 1e9))
+        stamp_ns = int(round(t[-1] * units.NS_PER_S))
         return stamp_ns, np.ptp(x, axis=0).tolist(), vectors
 
-    def publish_vibration(self):
+    def publish_vibration(self) -> None:
         if not any(p.get_subscription_count() for p in self.pub.values()):
             return   # the analysis is the node's main cost: only for a reader
         result = self.compute()
         if result is None:
             return
         stamp_ns, direct, vectors = result
-        sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+        sec, nanosec = divmod(stamp_ns, units.NS_PER_S)
 
         def message(position, velocity=()):
             msg = JointState(name=list(self.names), position=position, velocity=list(velocity))
@@ -208,13 +212,13 @@ class Vibration(Node):
             self.pub[rotor].publish(message(amplitudes, lags))
         self.published += 1
 
-    def publish_orbits(self):
+    def publish_orbits(self) -> None:
         if not self.ready() or not self.pub_orbit:
             return
         t, x = self.window(self.orbit_span_s)
-        n = min(len(t), int(round(self.orbit_span_s * 1e9 / self.sample_period_ns)))
+        n = min(len(t), int(round(self.orbit_span_s * units.NS_PER_S / self.sample_period_ns)))
         t, x = t[-n:], x[-n:]
-        sec, nanosec = divmod(int(round(t[0] * 1e9)), 1_000_000_000)
+        sec, nanosec = divmod(int(round(t[0] * units.NS_PER_S)), units.NS_PER_S)
         index = {name: i for i, name in enumerate(self.names)}
         for station, pub in self.pub_orbit.items():
             if not pub.get_subscription_count():
@@ -226,12 +230,12 @@ class Vibration(Node):
             msg.polygon.points = [Point32(x=float(a), y=float(b)) for a, b in zip(xs, ys)]
             pub.publish(msg)
 
-    def destroy_node(self):
+    def destroy_node(self) -> None:
         self.intake.destroy()
         return super().destroy_node()
 
 
-def main(args=None):
+def main(args: Sequence[str] | None = None) -> int:
     argv = list(sys.argv if args is None else args)
     if print_help_if_asked(argv, __doc__):
         return 0
