@@ -143,6 +143,31 @@ def reassess(row, late, two_windows):
     return ('firm' if firm else 'weak'), k01
 
 
+def still_settling(x, ratio=0.85):
+    """Whether a return series x (n,) is still converging: the rms of its base difference
+    over the second half below ``ratio`` of that over the first half (a settled torus or
+    strange attractor keeps it level; an orbit being approached shrinks it)."""
+    x = np.asarray(x, float)
+    if len(x) < 20:
+        return False
+    d, _ = base_difference(x)
+    h = len(d) // 2
+    first = np.sqrt(np.mean(d[:h] ** 2))
+    return bool(first > 0 and np.sqrt(np.mean(d[h:] ** 2)) < ratio * first)
+
+
+def branch_confidence(row, returns):
+    """(confidence, K01) of a continuation row with lambda, its window (n, dof) m split in two
+    halves that stand for windows A and B of a static start (``reassess``)."""
+    pts = np.asarray(returns, float)
+    if row.get('lambda_per_s') is None or len(pts) < 2 * ZERO_ONE_MIN:
+        return 'weak', row.get('K01')
+    half = len(pts) // 2
+    first = classify_motion(pts[:half], lyapunov=row['lambda_per_s'],
+                            forced_quasiperiodic=row['class'] == 'QPf').label
+    return reassess(dict(row, class_first=first), pts[half:], True)
+
+
 def _coords(points):
     p = np.asarray(points, float)
     return p if p.ndim == 2 else p[:, None]

@@ -7,7 +7,8 @@ import pytest
 from dualrotor_ros.analysis import AnalysisError, zero_one_test
 from dualrotor_ros.analysis.poincare import classify_motion, section_spectrum
 from support.synthetic import logistic_map
-from dualrotor_ros.studies.evidence import assess, base_difference, group, kind, reassess
+from dualrotor_ros.studies.evidence import (assess, base_difference, branch_confidence, group,
+                                            kind, reassess, still_settling)
 from dualrotor_ros.studies.lyapunov import exponent_uncertainty
 
 GOLDEN = (math.sqrt(5) - 1) / 2
@@ -128,3 +129,31 @@ def test_reassess_from_a_csv_row_gives_the_confidence_assess_gave():
     row_p = {'class': 'P2', 'class_first': 'P2'}
     assert reassess(row_p, p2, two_windows=True)[0] == 'firm'
     assert reassess(row_p, p2, two_windows=False)[0] == 'weak'
+
+
+def test_still_settling_is_a_shrinking_base_difference_and_a_torus_is_not():
+    n = 50
+    # Converging on a P2 orbit by 1 % per return: the P2 difference falls to 0.99^25 = 0.78
+    # of itself from the first half to the second (below 0.85).
+    x = np.resize([0.0, 1e-6], n) + 1e-7 * 0.99 ** np.arange(n)
+    assert still_settling(x)
+    # By 0.2 % per return (second half at 0.95 of the first): settled enough.
+    assert not still_settling(np.resize([0.0, 1e-6], n) + 1e-7 * 0.998 ** np.arange(n))
+    assert not still_settling(_torus(n)[:, 0])          # a torus keeps its rms
+    assert not still_settling(np.resize([0.0, 1e-6], 10))   # too short to tell
+
+
+def test_a_long_continuation_window_split_in_halves_decides_firm_or_weak():
+    p2 = np.zeros((80, 4))
+    p2[::2, 0] = 1e-6
+    row = {'class': 'P2', 'period': 2.0, 'lambda_per_s': -20.0, 'lambda_err_per_s': 1.0}
+    assert branch_confidence(row, p2)[0] == 'firm'
+    assert branch_confidence(dict(row, lambda_per_s=None), p2)[0] == 'weak'    # no lambda
+    assert branch_confidence(row, p2[:40])[0] == 'weak'       # halves shorter than 40 returns
+    # Contracting over the first half, exactly P2 over the second: firm, as a static start.
+    late = p2.copy()
+    late[:40, 0] += 1e-7 * 0.8 ** np.arange(40)
+    assert branch_confidence(row, late)[0] == 'firm'
+    # A torus in the first half (lambda near zero) and P2 in the second: no settled class.
+    mixed = np.r_[_torus(40), p2[40:]]
+    assert branch_confidence(dict(row, lambda_per_s=0.0), mixed)[0] == 'weak'

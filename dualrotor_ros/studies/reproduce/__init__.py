@@ -12,18 +12,22 @@ from ``settings`` or from this run. ``--quick`` runs coarse grids (CI).
 The package: ``settings`` (models, grids, rules), ``data`` (reference tables, series files,
 what ``--from-data`` carries), ``runs`` (simulation tasks and sweep specs), ``figures`` (one
 function per figure), ``claims`` (one verdict rule per claim), ``report`` (REPORT.md) and
-``pipeline`` (``reproduce`` and the command line).
+``passes`` (the second sweep pass: unsettled starts and long continuation branches, merged
+into the first) and ``pipeline`` (``reproduce`` and the command line).
 """
 from ..sweep import read_rows
 from .settings import (DPI, FIG_NAMES, FULL, INTERMITTENCY_MODELS, MODELS, NOT_RUN, ORBIT_FIGS,
                        PERIODIC, QUICK, REFERENCE_RUN, RPM, RULES, S2_BEARINGS, S3_MODELS,
                        SCENARIO, SINGLE, UM, VERDICTS)
-from .data import (CARRIED_CELL, CARRIED_ROW, Carried, PREVIOUS_ACCOUNT, claim_texts,
-                   critical_reference, data_commit, data_rows, intermittency_path, jump_reference,
-                   model_overrides, paper_fit_reference, previous_report, read_intermittency,
-                   reference_classes, s1_expected, section_clearances, write_intermittency)
-from .runs import (intermittency_run, intermittency_series, map_spec, map_title, nonrepeat_ratio,
-                   pool_map, runup, s1_run, s2_specs, s2_values, s3_specs, section_run, vc_orders)
+from .data import (CARRIED_CELL, CARRIED_ROW, Carried, PREVIOUS_ACCOUNT, PROVENANCE,
+                   claim_texts, critical_reference, data_commit, data_rows, head_commit,
+                   intermittency_path, jump_reference, log_rows, model_overrides,
+                   paper_fit_reference, previous_report, read_intermittency, reference_classes,
+                   row_commits, s1_expected, section_clearances, write_intermittency)
+from .runs import (branch_specs, intermittency_run, intermittency_series, map_spec, map_title,
+                   nonrepeat_ratio, pool_map, runup, s1_run, s2_specs, s2_values, s3_specs,
+                   section_run, settle_specs, vc_orders)
+from .passes import firm_pairs, merge, second_specs, unsettled
 from .figures import (bifurcation_figures, branch_attractors, campbell, fig_6, figs_4_5,
                       intermittency_figure)
 from .claims import (agreement, by_direction, census, chaos_threshold, claim_a, claim_b, claim_c,
@@ -32,9 +36,11 @@ from .claims import (agreement, by_direction, census, chaos_threshold, claim_a, 
                      jump_table, longest_run, parts_text, resonance_peaks, static_rows, verdict,
                      verdict_class)
 from .report import write_report
-from .pipeline import (main, reproduce)
+from .pipeline import (main, main_specs, reproduce, sweep_pass)
 
-__all__ = ['CARRIED_CELL', 'CARRIED_ROW', 'Carried', 'DPI', 'FIG_NAMES', 'FULL',
+__all__ = ['CARRIED_CELL', 'CARRIED_ROW', 'Carried', 'DPI', 'PROVENANCE', 'branch_specs',
+           'firm_pairs', 'head_commit', 'log_rows', 'main_specs', 'merge', 'row_commits',
+           'second_specs', 'settle_specs', 'sweep_pass', 'unsettled', 'FIG_NAMES', 'FULL',
            'INTERMITTENCY_MODELS', 'MODELS', 'NOT_RUN', 'ORBIT_FIGS', 'PERIODIC',
            'PREVIOUS_ACCOUNT', 'QUICK', 'REFERENCE_RUN', 'RPM', 'RULES', 'S2_BEARINGS',
            'S3_MODELS', 'SCENARIO', 'SINGLE', 'UM', 'VERDICTS', 'agreement', 'bifurcation_figures',

@@ -221,14 +221,21 @@ def claim_b(rows):
     lo = _sel(rows, hi=2.0 - 1e-6)
     thr = chaos_threshold(rows)
     onset, onset_cls = first_not(rows, SINGLE)
+    tol = RULES['threshold_tol_um']
+    ok = onset is not None and abs(onset - 2.0) <= tol
+    if onset is not None and onset_cls.endswith('weak'):
+        # A weak point cannot place the onset: the loss of P1 is firm only at the first firm
+        # point of another class; before 2 µm - tol that fails the part, else undecided.
+        firm_off = next((r['value_display'] for r in rows
+                         if r['vclass'] not in SINGLE + ('weak',)), None)
+        ok = False if firm_off is not None and firm_off < 2.0 - tol else None
     qp, span = longest_run(_sel(rows, 0, thr if thr is not None else 1e9), 'QP')
     top = _sel(rows, 0.8 * rows[-1]['value_display'])
     f_c = _frac(top, ('C',))
     parts = [_single_part(lo, 'below 2 µm'),
              (f'first point that is not firm P1 {_fmt(onset)}'
               + (f' ({onset_cls})' if onset_cls else '')
-              + f' within ±{RULES["threshold_tol_um"]:g} µm of 2 µm',
-              onset is not None and abs(onset - 2.0) <= RULES['threshold_tol_um'], False),
+              + f' within ±{tol:g} µm of 2 µm', ok, False),
              (f'quasi-periodic stage before chaos (longest firm QP run {qp} points{_span(span)})',
               qp >= RULES['qp_run'], False),
              (f'chaos at the top 20 % of the range (firm C {f_c:.0%}; chaos threshold '
@@ -280,7 +287,7 @@ def claim_d(rows):
              (f'directly: no QP stage (firm QP {f_q:.0%} of the points above 2 µm, longest run '
               f'{qp}; weak {f_weak:.0%} of the {len(route)} points from 2 µm to the threshold)',
               direct, True)]
-    return parts, {'threshold': thr, 'qp_run': qp}
+    return parts, {'threshold': thr, 'qp_run': qp, 'direct': direct}
 
 
 def intermittency_part(res):
@@ -319,10 +326,16 @@ def claim_routes(model, res):
               f'{", ".join(str(qp[b]) for b in inner)})',
               all(qp[b] >= RULES['qp_run'] for b in inner), False)]
     if outer:
+        # The "directly" part of claim_d per bearing: undecided where weak points stand
+        # between 2 µm and the threshold.
+        direct = [res['claim_info'][b].get('direct') for b in outer]
+        both = (False if False in direct else None if None in direct else True)
         parts.append((f'bearings 3/4 directly (longest firm QP runs '
                       f'{", ".join(str(qp[b]) for b in outer)}; thresholds '
-                      f'{", ".join(_fmt(thr[b]) for b in outer)})',
-                      all(qp[b] < RULES['qp_run'] and thr[b] is not None for b in outer), False))
+                      f'{", ".join(_fmt(thr[b]) for b in outer)}; no QP stage by the '
+                      f'Figs 12-14 rule: '
+                      + ', '.join({True: 'yes', False: 'no', None: 'undecided'}[d]
+                                  for d in direct) + ')', both, False))
         t_in = [thr[b] for b in inner]
         t_out = [thr[b] for b in outer]
         known = all(t is not None for t in t_in + t_out)
@@ -411,13 +424,22 @@ def claim_e18(jt, peaks0):
                 z = 1 if speeds[0] < boundary else 2
                 zone[z].append(f'β {b:g} {d} {speeds[0]:.0f}')
                 by_beta.setdefault(b, set()).add(z)
-    holds = [b for b, zs in sorted(by_beta.items()) if zs == {2}]
-    holds_text = ', '.join(f'{b:g}' for b in holds) or 'none'
+    betas = sorted({b for b, _ in jt if b > 0})
+    holds = [b for b in betas if by_beta.get(b) == {2}]
+    first = [b for b in betas if 1 in by_beta.get(b, ())]
+    none = [b for b in betas if b not in by_beta]
+    holds_text = ((', '.join(f'{b:g}' for b in holds) or 'none')
+                  + f' (of β {", ".join(f"{b:g}" for b in betas)}; first-zone jumps at β '
+                  + (', '.join(f'{b:g}' for b in first) or 'none') + '; no hysteretic jump at β '
+                  + (', '.join(f'{b:g}' for b in none) or 'none') + ')')
+    # The paper gives the picture at one β: it holds where some β > 0 jumps in the second
+    # zone only; first-zone jumps at every β with jumps rule it out (exclusive).
     return [(f'jumps at the second critical zone (> {boundary:.0f} r/min: '
              f'{"; ".join(zone[2]) or "none"})', bool(zone[2]), False),
-            (f'none at the first (< {boundary:.0f} r/min: {"; ".join(zone[1]) or "none"}; '
-             f'second zone only, as the paper says, at β {holds_text})',
-             not zone[1], True)], boundary
+            (f'none at the first at some β (second zone only, as the paper says, at β '
+             f'{holds_text})', bool(holds) or not zone[1], True),
+            (f'none at the first at every β (< {boundary:.0f} r/min: '
+             f'{"; ".join(zone[1]) or "none"})', not zone[1], False)], boundary
 
 
 def agreement(model, b, rows, ref):

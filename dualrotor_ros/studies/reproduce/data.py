@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from dualrotor_ros.model import load_scenarios
+from dualrotor_ros.model.kernel_build import source_hash
 
 from .settings import MODELS, SCENARIO, UM
 
@@ -146,26 +147,29 @@ def _git(args, cwd):
 
 
 def head_commit():
-    """Short HEAD of the working directory's repository, flagged when the model or config
-    differ from it (what produced rows computed now)."""
-    head = _git(['rev-parse', '--short', 'HEAD'], cwd=None)
+    """Short HEAD of the repository the package is run from, the hash of the C kernel's
+    sources and how many model or config files differ from HEAD (what computes rows now)."""
+    tree = str(resources.files('dualrotor_ros'))    # the package's tree, whatever the cwd
+    head = _git(['rev-parse', '--short', 'HEAD'], cwd=tree)
     if not head:
         return 'unknown'
-    status = _git(['status', '--porcelain', '--', 'dualrotor_ros/model', 'config'], cwd=None)
-    dirty = [ln.split(maxsplit=1)[-1] for ln in status.splitlines()]
-    return head + (f' (uncommitted changes to {", ".join(dirty)})' if dirty else '')
+    status = _git(['status', '--porcelain', '--', ':/dualrotor_ros/model', ':/config'],
+                  cwd=tree)
+    n_dirty = len(status.splitlines())
+    return (f'{head} (kernel sha256 {source_hash()[:12]}'
+            + (f'; {n_dirty} model/config file(s) edited since' if n_dirty else '') + ')')
 
 
 PROVENANCE = 'provenance.csv'
 PROVENANCE_COLUMNS = ('utc', 'commit', 'sweep', 'rows_added')
 
 
-def log_rows(data, added):
+def log_rows(data, added, commit):
     """Append {sweep name: rows added} of one sweep pass to data/provenance.csv, with the
-    commit that computed them."""
+    commit that computed them (``head_commit`` when the pass started)."""
     path = Path(data) / PROVENANCE
     new = not path.exists()
-    stamp, commit = time.strftime('%Y-%m-%d %H:%M', time.gmtime()), head_commit()
+    stamp = time.strftime('%Y-%m-%d %H:%M', time.gmtime())
     with open(path, 'a', newline='') as f:
         w = csv.writer(f)
         if new:

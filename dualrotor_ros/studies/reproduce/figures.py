@@ -10,6 +10,7 @@ from dualrotor_ros.analysis.chaos import laminar_phases, return_map
 from dualrotor_ros.analysis.orbit import orbit
 from dualrotor_ros.analysis.spectra import amplitude_spectrum
 from dualrotor_ros.analysis.waterfall import waterfall
+from dualrotor_ros.contract.units import rpm_to_hz
 from dualrotor_ros.model import load_parameters
 from dualrotor_ros.model.linear import _bearing_kinematics, linearise
 
@@ -35,7 +36,7 @@ def figs_4_5(model, out, s1):
     sel = t_long < 15.0 + 1e-9          # the paper-like 6 s window, t = 9-15 s
     t, q = t_long[sel], q_long[sel]
     fs = 1000.0
-    f_i, f_ii = 100 / 60, 2.0
+    f_i, f_ii = rpm_to_hz(100.0), rpm_to_hz(120.0)
     orders = vc_orders(params)
     vc = {'VC 1/2': orders['VC 1/2'] * f_i, 'VC 3': orders['VC 3'] * f_i,
           'VC 4': orders['VC 4'] * f_i, '1X I': f_i, '1X II': f_ii}
@@ -327,10 +328,10 @@ def campbell(model, out):
     fig = _figure((7.5, 5.0))
     ax = fig.add_subplot()
     ax.plot(rpm, freqs, color='tab:blue', lw=0.8)
-    ax.plot(rpm, rpm / 60, 'r--', lw=0.8, label='1X inner')
-    ax.plot(rpm, 1.2 * rpm / 60, 'm--', lw=0.8, label='1X outer (1.2 × inner)')
+    ax.plot(rpm, rpm_to_hz(rpm), 'r--', lw=0.8, label='1X inner')
+    ax.plot(rpm, rpm_to_hz(1.2 * rpm), 'm--', lw=0.8, label='1X outer (1.2 × inner)')
     for w in crit['inner']:
-        ax.plot(w, w / 60, 'ko', ms=3)
+        ax.plot(w, rpm_to_hz(w), 'ko', ms=3)
     ax.set_xlabel('inner rotor speed (r/min); outer at 1.2×')
     ax.set_ylabel('natural frequency (Hz)')
     ax.set_ylim(0, 300)

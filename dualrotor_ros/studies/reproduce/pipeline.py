@@ -5,16 +5,20 @@ import sys
 import time
 from pathlib import Path
 
+from dualrotor_ros.contract.units import M_PER_UM
+
 from ..evidence import coexisting
 from ..sweep import (completeness, plot_bifurcation, plot_map, plot_resonance, read_rows,
                      run_sweeps, sweep_paths)
 from .claims import (agreement, claim_a, claim_b, claim_c, claim_d, claim_e17, claim_e18, claim_f,
                      claim_routes, disagreements, intermittency_onset, intermittency_part,
                      intermittency_result, jump_table, resonance_peaks, static_rows)
-from .data import (Carried, PREVIOUS_ACCOUNT, claim_texts, data_commit, intermittency_path,
-                   log_rows, paper_fit_reference, previous_report, section_clearances)
+from .data import (Carried, PREVIOUS_ACCOUNT, claim_texts, data_commit, head_commit,
+                   intermittency_path, log_rows, paper_fit_reference, previous_report, row_commits,
+                   section_clearances)
 from .figures import (bifurcation_figures, branch_attractors, campbell, fig_6, figs_4_5,
                       intermittency_figure)
+from .passes import firm_pairs, merge, second_specs
 from .report import write_report
 from .runs import (intermittency_series, map_spec, map_title, pool_map, runup, s1_run, s2_specs,
                    s3_specs, section_run)
@@ -34,8 +38,9 @@ def sweep_pass(specs, data, jobs, progress=True):
     """run_sweeps, logging the rows each sweep gained and the commit that computed them
     (data/provenance.csv)."""
     before = {n: len(read_rows(p[0])) for n, p in sweep_paths(specs, data).items()}
+    commit = head_commit()
     paths = run_sweeps(specs, data, jobs, progress=progress, draw=False)
-    log_rows(data, {n: len(read_rows(p[0])) - before[n] for n, p in paths.items()})
+    log_rows(data, {n: len(read_rows(p[0])) - before[n] for n, p in paths.items()}, commit)
     return paths
 
 
@@ -58,7 +63,14 @@ def reproduce(out, quick=False, jobs=None, progress=True, reuse_only=False, from
         paths = sweep_paths(specs, data)
     else:
         paths = sweep_pass(specs, data, jobs, progress)
-    complete = completeness(specs, data)
+    # Second pass: the unsettled static starts and the long continuation branches.
+    first = {m: {b: paths[f'{m}_S2-b{b}'][:2] for b in S2_BEARINGS[m]} for m in MODELS}
+    extra_specs = [s for m in MODELS for s in second_specs(m, settings, first[m])]
+    if reuse_only or from_data:
+        extra_paths = sweep_paths(extra_specs, data)
+    else:
+        extra_paths = sweep_pass(extra_specs, data, jobs, progress)
+    complete = completeness(specs + extra_specs, data)
     timings['sweeps'] = time.perf_counter() - t0
     t1 = time.perf_counter()
     sec = section_clearances()
@@ -70,7 +82,7 @@ def reproduce(out, quick=False, jobs=None, progress=True, reuse_only=False, from
         # Long S1 runs, run-ups, Poincaré/orbit sections and intermittency series.
         s1_runs = pool_map(s1_run, [(m, 9.0 + settings['s1_long_s']) for m in MODELS], jobs)
         runups = pool_map(runup, [(m, settings['runup_accel']) for m in MODELS], jobs)
-        sec_tasks = [(SCENARIO[m], f'bearing_{b}.clearance', c * 1e-6, settings['dt'],
+        sec_tasks = [(SCENARIO[m], f'bearing_{b}.clearance', c * M_PER_UM, settings['dt'],
                       settings['transient_teq'], settings['section_teq'])
                      for m in MODELS for b in S2_BEARINGS[m] for c in sec[b]]
         sec_out = iter(pool_map(section_run, sec_tasks, jobs))
@@ -102,13 +114,19 @@ def reproduce(out, quick=False, jobs=None, progress=True, reuse_only=False, from
             res['s1_measured'] = s1['measured']
             claims['a'], claims['f'] = claim_a(model, s1), claim_f(fig6)
         bs = S2_BEARINGS[model]
-        rows = {b: read_rows(paths[f'{model}_S2-b{b}'][0]) for b in bs}
-        pts = {b: read_rows(paths[f'{model}_S2-b{b}'][1]) for b in bs}
+        rows, pts = {}, {}
+        for b in bs:
+            extra = [(src, read_rows(extra_paths[n][0]), read_rows(extra_paths[n][1]))
+                     for src, n in (('settle', f'{model}_S2-b{b}_settle'),
+                                    ('branch', f'{model}_S2-b{b}_branch')) if n in extra_paths]
+            rows[b], pts[b] = merge(read_rows(paths[f'{model}_S2-b{b}'][0]),
+                                    read_rows(paths[f'{model}_S2-b{b}'][1]), extra)
         static = {b: static_rows(rows[b], pts[b], settings['check_transient']) for b in bs}
         res['s2_rows'] = rows
-        # Continuation runs carry no lambda: compare starts by geometry, not by class.
+        # Most continuation runs carry no lambda: compare starts by geometry, not by class.
         res['coexist'] = {b: coexisting(branch_attractors(rows[b], pts[b]), by_kind=False)
                           for b in bs}
+        res['firm_pairs'] = {b: firm_pairs(rows[b], pts[b], res['coexist'][b]) for b in bs}
         res['agreement'] = {b: agreement(model, b, rows[b], ref) for b in bs}
         if from_data:
             res['bif_files'] = []
@@ -183,6 +201,7 @@ def reproduce(out, quick=False, jobs=None, progress=True, reuse_only=False, from
                      + f'; firm {n_firm} of {len(rows)} (one window and no λ per point), so '
                      f'the map illustrates and decides no verdict. Compute: {n_run / 60:.1f} '
                      f'core-min; run inside the sweep pool ({jobs} workers).')}
+    results['data_commits'] = row_commits(data)
     results['disagreements'] = disagreements(results)
     results['completeness'] = complete
     if from_data:

@@ -7,6 +7,7 @@ from multiprocessing import get_context
 
 import numpy as np
 
+from dualrotor_ros.contract.units import M_PER_UM, RAD_S_PER_RPM, RPM_PER_HZ
 from dualrotor_ros.model.bearing import bearing_frequencies
 from dualrotor_ros.model import Simulator, load_parameters
 
@@ -26,7 +27,8 @@ def pool_map(fn, items, jobs):
 def vc_orders(params, speed_ratio=1.2):
     """VC orders (multiples of the inner-rotor speed) with the outer rotor at ``speed_ratio``
     times it (the paper's 1.2): bearings 1/2, 3, 4."""
-    vc = {b: bearing_frequencies(params, b, 2 * np.pi, 2 * np.pi * speed_ratio).vc_hz
+    w1 = RPM_PER_HZ * RAD_S_PER_RPM         # rad/s of one turn per second
+    vc = {b: bearing_frequencies(params, b, w1, w1 * speed_ratio).vc_hz
           for b in (1, 3, 4)}
     return {'VC 1/2': vc[1], 'VC 3': vc[3], 'VC 4': vc[4]}
 
@@ -106,6 +108,33 @@ def s2_specs(model, settings):
     return specs
 
 
+def settle_specs(model, settings, unsettled):
+    """Static starts again with ``settle_teq`` T_eq dropped, at the clearances (SI) per bearing
+    whose first-pass returns were still settling ({bearing: values})."""
+    specs = []
+    for b, values in sorted(unsettled.items()):
+        if values:
+            base = s2_specs(model, settings)[S2_BEARINGS[model].index(b)]
+            specs.append(replace(base, values=tuple(sorted(values)), starts=('static',),
+                                 transient_teq=settings['settle_teq'],
+                                 name=f'{model}_S2-b{b}_settle'))
+    return specs
+
+
+def branch_specs(model, settings):
+    """Continuation up and down the whole grid with ``branch_teq`` T_eq dropped at each value
+    and lambda over ``branch_points`` returns, on the bearings of settings['long_branches']:
+    long enough that a continuation member of a coexisting pair can be firm."""
+    specs = []
+    for b in settings['long_branches'].get(model, ()):
+        base = s2_specs(model, settings)[S2_BEARINGS[model].index(b)]
+        specs.append(replace(base, starts=('up', 'down'),
+                             continuation_teq=settings['branch_teq'],
+                             continuation_points=settings['branch_points'],
+                             continuation_lyapunov=True, name=f'{model}_S2-b{b}_branch'))
+    return specs
+
+
 def s3_specs(model, settings):
     specs = []
     for excitation, name in (('inner', 'S3-I'), ('outer', 'S3-O')):
@@ -130,7 +159,7 @@ def map_spec(settings):
     if settings['map_grid']:
         (c0, c1, cs), (w0, w1, ws) = settings['map_grid']
         n_c, n_w = int(round((c1 - c0) / cs)), int(round((w1 - w0) / ws))
-        spec = replace(spec, values=tuple((c0 + i * cs) * 1e-6 for i in range(n_c + 1)),
+        spec = replace(spec, values=tuple((c0 + i * cs) * M_PER_UM for i in range(n_c + 1)),
                        speeds=tuple((w0 + i * ws) * RPM for i in range(n_w + 1)))
     return replace(spec, name=f'map_{spec.scenario}_{spec.parameter.split(".")[0]}')
 
@@ -186,7 +215,7 @@ def intermittency_series(settings, data, jobs, run=True):
     read what data/ holds."""
     keys = [(m, b) for m in INTERMITTENCY_MODELS for b in (3, 4)]
     if run:
-        tasks = [(SCENARIO[m], f'bearing_{b}.clearance', c * 1e-6, settings['dt'],
+        tasks = [(SCENARIO[m], f'bearing_{b}.clearance', c * M_PER_UM, settings['dt'],
                   settings['transient_teq'], settings['intermittency_returns'])
                  for m, b in keys for c in settings['intermittency_um']]
         done = iter(pool_map(intermittency_run, tasks, jobs))

@@ -34,7 +34,14 @@ FULL = {'dt': 1e-5, 'transient_teq': 80, 'points': 50, 'check_transient': True,
         'waterfall_hz': 4.0, 'map': 'map-b3', 'map_grid': None, 'map_transient_teq': 40,
         'map_points': 40, 's1_long_s': 90.0, 'section_teq': 100,
         'intermittency_um': tuple(round(2.0 + 0.1 * i, 1) for i in range(16)),
-        'intermittency_returns': 2000}
+        'intermittency_returns': 2000,
+        # Second pass: static starts still settling (base-difference rms of window B's second
+        # half below 0.85 of its first) run again with 4x the transient; continuation with
+        # lambda after 200 T_eq at each value on the bearings of the unreported branches
+        # (default 2-3) and the paper's 20 µm window (paper_fit 2).
+        'settle_ratio': 0.85, 'settle_teq': 320,
+        'long_branches': {'default': (2, 3), 'paper_fit': (2,)}, 'branch_teq': 200,
+        'branch_points': 80}
 
 
 QUICK = dict(FULL, transient_teq=60, points=50, continuation_teq=25, continuation_points=40,
@@ -44,7 +51,7 @@ QUICK = dict(FULL, transient_teq=60, points=50, continuation_teq=25, continuatio
              s3o_step_rpm=240.0, s3o_hold_revs=40, s3o_betas=(0.02, 0.05),
              map_grid=((1.0, 9.0, 2.0), (8000.0, 12000.0, 1000.0)), map_transient_teq=40,
              map_points=50, s1_long_s=30.0, section_teq=60, intermittency_um=(2.0, 3.0),
-             intermittency_returns=300)
+             intermittency_returns=300, settle_teq=120, long_branches={})
 
 
 # Verdict rules (fractions of grid points, µm windows), shown in the report. Parts count
