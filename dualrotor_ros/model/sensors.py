@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
+    from .parameters import ModelParameters
     from .simulator import Block
 
 RUNOUT_HARMONICS = 4          # orders of the runout pattern (1X dominant, amplitude ~ 1/k)
@@ -99,7 +100,7 @@ class Instruments:
     def active(self) -> bool:
         return self.settings.active
 
-    def update(self, params: Mapping[str, float]) -> None:
+    def update(self, params: ModelParameters | Mapping[str, float]) -> None:
         """New amplitudes at the next block; a new seed restarts the random streams."""
         new = _Settings.from_params(params)
         reseed = new.seed != self.settings.seed

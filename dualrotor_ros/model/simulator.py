@@ -339,7 +339,7 @@ class Simulator:
                 return True
         return False
 
-    def run(self, duration_s: float, block_samples: int = 1024) -> Block:
+    def run(self, duration_s: float, block_samples: int = 1024) -> Block | None:
         """Advance by ``duration_s`` (rounded down to whole samples); returns the last Block."""
         remaining = int(round(duration_s / self.sample_period))
         block = None

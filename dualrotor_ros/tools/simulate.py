@@ -34,7 +34,7 @@ RELIABLE = [qos_dict(reliability='reliable', durability='volatile')]
 LATCHED = [qos_dict(reliability='reliable', durability='transient_local')]
 
 
-def one_line(exc: BaseException | Warning | str) -> str:
+def one_line(exc: object) -> str:
     """An error's text on one line (YAML parser messages span several)."""
     return ' '.join(str(exc).split())
 
