@@ -150,3 +150,8 @@ def test_fig_18_holds_where_some_beta_jumps_in_the_second_zone_only():
     assert R.verdict(parts) == 'partly reproduced' and 'at β 0.02, 0.05 (of' in parts[1][0]
     parts, _ = R.claim_e18(_jt((0.02, 0.05, 0.1)), peaks0)   # first-zone jumps at every β
     assert R.verdict(parts) == 'contradicted'
+
+
+def test_a_weak_periodic_point_does_not_extend_the_periodic_run_of_the_onset():
+    rows = _rows([(21, 'P2', 2, 'Pn'), (3, 'P2', 2, 'weak'), (10, 'C', None, 'C')])
+    assert R.intermittency_onset(rows) == pytest.approx(2.05)     # after the firm P2 at 2.0

@@ -18,18 +18,22 @@ def by_direction(rows, direction):
 
 def intermittency_onset(rows):
     """Clearance (µm) where the periodic motion the paper reports at 2 µm is lost: midway
-    between the last static-start periodic point (any period, the grid's own class) of the
-    periodic run through or below 2 µm and the next point; None without such a run."""
+    between the last static-start firm periodic point (any period) of the periodic run
+    through or below 2 µm and the next point; None without such a run."""
     rs = [r for r in rows if r['status'] == 'ok']
     if not rs:
         return None
+
+    def periodic(k):
+        return rs[k].get('vclass') in PERIODIC
+
     i = min(range(len(rs)), key=lambda k: abs(rs[k]['value_display'] - 2.0))
-    if group(rs[i]['class']) != 'P':
-        below = [k for k in range(i) if group(rs[k]['class']) == 'P']
+    if not periodic(i):
+        below = [k for k in range(i) if periodic(k)]
         if not below:
             return None
         i = below[-1]
-    while i + 1 < len(rs) and group(rs[i + 1]['class']) == 'P':
+    while i + 1 < len(rs) and periodic(i + 1):
         i += 1
     if i + 1 == len(rs):
         return None
