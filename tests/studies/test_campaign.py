@@ -13,10 +13,10 @@ from pathlib import Path
 import pytest
 import yaml
 
+from dualrotor_ros.contract.units import RAD_S_PER_RPM as RPM
 from dualrotor_ros.studies import campaign as C
 
 REPO = Path(__file__).resolve().parents[2]
-RPM = 2 * math.pi / 60
 VARYING = ('wall_s', 'cpu_s')     # the only columns that may differ between two runs
 
 TINY = {
