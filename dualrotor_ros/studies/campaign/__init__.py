@@ -17,11 +17,14 @@ distributions. Every run writes ``DIR/bags/run_NNNNN`` and one row of ``DIR/inde
 
 The spec format is in docs/campaigns/README.md; config/campaigns/example.yaml is an example.
 """
+from __future__ import annotations
+
 import argparse
 import os
 import shutil
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 
@@ -35,7 +38,7 @@ __all__ = ['COLUMNS', 'FACTORS', 'FAULT_KINDS', 'INDEX', 'LOCATIONS', 'Campaign'
            'prepare', 'read_index', 'run_campaign', 'run_one', 'run_overrides', 'write_index']
 
 
-def prepare(campaign, out):
+def prepare(campaign: Campaign, out: str | os.PathLike) -> tuple[list[dict], list[dict]]:
     """Check the output directory against the spec and bring the index to a consistent state.
     Returns (all runs, runs still to do)."""
     out = Path(out)
@@ -71,7 +74,8 @@ def prepare(campaign, out):
     return runs, todo
 
 
-def run_campaign(campaign, out, jobs=None, scheduler=None, progress=True):
+def run_campaign(campaign: Campaign, out: str | os.PathLike, jobs: int | None = None,
+                 scheduler: str | None = None, progress: bool = True) -> dict:
     """Run (or resume) a campaign into ``out``; returns a summary dict."""
     from tqdm import tqdm
     from ..sweep.runners import dask_results, local_results
@@ -118,7 +122,7 @@ def _parser():
     return p
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     from ..sweep.cli import scheduler_address_ok
     args = _parser().parse_args(argv)
     try:

@@ -1,7 +1,10 @@
 """The campaign index: one CSV row per run, appended in one write, read back consistently."""
+from __future__ import annotations
+
 import csv
 import io
 import os
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 
@@ -16,7 +19,7 @@ def _line(row):
     return buf.getvalue()
 
 
-def append_row(path, row):
+def append_row(path: str | os.PathLike, row: Mapping) -> None:
     """One row as one write to a file opened for append: a kill leaves it whole or absent."""
     data = _line(row).encode()
     fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
@@ -29,7 +32,7 @@ def append_row(path, row):
         os.close(fd)
 
 
-def read_index(path):
+def read_index(path: str | os.PathLike) -> dict[str, dict[str, str]]:
     """Rows of an index (text values) keyed by run_id; a torn last line is dropped."""
     path = Path(path)
     if not path.exists():
@@ -45,7 +48,7 @@ def read_index(path):
     return rows
 
 
-def write_index(path, rows):
+def write_index(path: str | os.PathLike, rows: Iterable[Mapping]) -> None:
     """The whole index, sorted by run, written atomically."""
     rows = sorted(rows, key=lambda r: int(r['run']))
     tmp = Path(str(path) + '.tmp')

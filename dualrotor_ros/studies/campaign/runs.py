@@ -1,9 +1,12 @@
 """One campaign run: its parameter set, fault schedule and bag (a ``dualrotor simulate`` run)."""
+from __future__ import annotations
+
 import hashlib
 import math
 import os
 import shutil
 import time
+from collections.abc import Mapping
 from pathlib import Path
 
 from dualrotor_ros.contract.units import RAD_S_PER_RPM
@@ -19,7 +22,7 @@ def _instrument_values():
     return {k: v for k, v in sensors.items() if k.startswith('sensors.') and k != 'sensors.seed'}
 
 
-def fault_changes(run):
+def fault_changes(run: Mapping) -> dict[str, float]:
     """The model parameters of the run's fault: {dotted name: SI value}."""
     fault, loc = run['fault'], run['location']
     if fault == 'race':
@@ -42,7 +45,8 @@ def fault_changes(run):
     return {}
 
 
-def run_overrides(run, base):
+def run_overrides(run: Mapping, base: Mapping[str, float]
+                  ) -> tuple[dict, dict | None, tuple[float, float]]:
     """(overrides at start, fault changes at onset or None, (inner, outer) rad/s at start)."""
     w_i = base['drive.inner_speed'] if run['inner_rpm'] == '' else run['inner_rpm'] * RAD_S_PER_RPM
     if run['outer_rpm'] != '':
@@ -63,7 +67,7 @@ def run_overrides(run, base):
     return start, changes, (w_i, w_o)
 
 
-def check_run(run, base_cache):
+def check_run(run: Mapping, base_cache: dict) -> tuple[float, float]:
     """The model's own checks on a run's parameters, without building the simulator."""
     from dualrotor_ros.model import ParameterError, load_parameters
     s = run['scenario']
@@ -87,7 +91,7 @@ def check_run(run, base_cache):
     return w_i, w_o
 
 
-def bag_digest(directory):
+def bag_digest(directory: str | os.PathLike) -> str:
     """sha256 over the bag's files in name order (name, NUL, bytes each)."""
     h = hashlib.sha256()
     for p in sorted(Path(directory).iterdir()):
@@ -98,7 +102,7 @@ def bag_digest(directory):
     return h.hexdigest()
 
 
-def run_one(task):
+def run_one(task: Mapping) -> dict:
     """Worker entry point (picklable): write one run's bag, return its index row."""
     from dualrotor_ros.bag.writer import BagWriter
     from dualrotor_ros.model.faults import Schedule

@@ -2,11 +2,15 @@
 
 The format: docs/campaigns/README.md.
 """
+from __future__ import annotations
+
 import hashlib
 import itertools
 import math
+import os
 import re
 import zlib
+from collections.abc import Mapping
 
 import numpy as np
 import yaml
@@ -165,7 +169,7 @@ class Campaign:
         self.groups = data['groups']
         self._src = src
 
-    def runs(self):
+    def runs(self) -> list[dict]:
         """Every run as a dict of its factor values plus run, run_id, group, replica, label."""
         out = []
         for g in self.groups:
@@ -180,7 +184,7 @@ class Campaign:
         return out
 
 
-def draw(dist, seed, index, name):
+def draw(dist: Mapping[str, list], seed: int, index: int, name: str) -> float | int | str:
     """One value of a distribution for run ``index``: its own stream from (seed, index, name),
     so a draw depends on nothing else (not the worker, not the other factors)."""
     rng = np.random.default_rng([seed, index, zlib.crc32(name.encode())])
@@ -194,11 +198,11 @@ def draw(dist, seed, index, name):
     return float(math.exp(rng.uniform(math.log(args[0]), math.log(args[1]))))
 
 
-def run_seed(seed, index):
+def run_seed(seed: int, index: int) -> int:
     return int(np.random.SeedSequence([seed, index]).generate_state(1)[0] % (2**31 - 1))
 
 
-def finish_run(values, index, group, replica, seed):
+def finish_run(values: Mapping, index: int, group: str, replica: int, seed: int) -> dict:
     fault = values['fault']
     run = {k: values.get(k, '') for k in FACTORS}
     for k, (_, _, _, _, applies) in FACTORS.items():
@@ -314,7 +318,7 @@ def _scenario_table():
     return out
 
 
-def parse_spec(data, source='', scenarios=None):
+def parse_spec(data: object, source: str = '', scenarios: Mapping | None = None) -> Campaign:
     """A Campaign from the YAML data of a spec; CampaignError (one line) on anything wrong."""
     src = f'{source}: ' if source else ''
     if not isinstance(data, dict):
@@ -368,7 +372,7 @@ def parse_spec(data, source='', scenarios=None):
     return Campaign(clean, source)
 
 
-def load_spec(path):
+def load_spec(path: str | os.PathLike) -> Campaign:
     """A Campaign from a YAML file (YAML 1.2 floats: 2.0e6 is a number)."""
     from dualrotor_ros.model import ParameterError
     from dualrotor_ros.model.parameters import read_yaml
