@@ -37,10 +37,12 @@ FULL = {'dt': 1e-5, 'transient_teq': 80, 'points': 50, 'check_transient': True,
         'intermittency_returns': 2000,
         # Second pass: static starts still settling (base-difference rms of window B's second
         # half below 0.85 of its first) run again with 4x the transient; continuation with
-        # lambda after 200 T_eq at each value on default bearing 2 (the unreported
-        # branches: near-P1 at 0-1.8 µm down, P~ at 22.8-23.2 µm, the paper's 20 µm window).
+        # lambda after 200 T_eq at each value on the bearings of the unreported
+        # branches (default 2-4: near-P1 at 0-1.8 µm down, P~ at 22.8-23.2 µm) and of the
+        # paper's 20 µm window (bearing 2 of each model).
         'settle_ratio': 0.85, 'settle_teq': 320,
-        'long_branches': {'default': (2,)}, 'branch_teq': 200,
+        'long_branches': {'default': (2, 3, 4), 'paper_fit': (2,), 'realistic': (2,)},
+        'branch_teq': 200,
         'branch_points': 80}
 
 
