@@ -290,6 +290,10 @@ def main():
         lines.append(f'{name}: {runs} runs, bad exits {bad}')
         if bad:
             failures.append(name)
+    with open(os.path.join(a.out, 'rss.csv'), 'w') as f:   # every sample, for a plot
+        f.write('process,time_s,rss_bytes\n')
+        for pr in procs:
+            f.writelines(f'{pr.name},{k * RSS_PERIOD_S:g},{v}\n' for k, v in enumerate(pr.rss))
     for pr in procs:
         growth = rss_growth(pr.rss)
         mib = np.array(pr.rss) / 2**20
