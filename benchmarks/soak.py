@@ -199,8 +199,7 @@ def main():
         yaml.safe_dump(PROFILE, f)
 
     started = time.monotonic()
-    procs = [Process('recorder', [script('recorder'), '--ros-args', '--params-file',
-                                  os.path.join(REPO, 'config', 'recorder.yaml'), '-p',
+    procs = [Process('recorder', [script('recorder'), '--ros-args', '-p',
                                   f'output_dir:={bag_path}'], a.out, a.domain),
              Process('vibration', [script('vibration')], a.out, a.domain),
              Process('foxglove_server', [script('foxglove_server'), '--ros-args', '-p',

@@ -13,14 +13,13 @@ from launch_ros.actions import Node
 
 
 def generate_launch_description():
-    config = os.path.join(get_package_share_directory('dualrotor_ros'), 'config')
-    default_params = os.path.join(config, 'rig.yaml')
+    default_params = os.path.join(get_package_share_directory('dualrotor_ros'), 'config',
+                                  'rig.yaml')
     params = LaunchConfiguration('params_file')
     return LaunchDescription([
         DeclareLaunchArgument('params_file', default_value=default_params,
                               description='rig parameters (/**: ros__parameters: ...)'),
         Node(package='dualrotor_ros', executable='rig', name='rig',
              parameters=[params, {'wait_for_subscribers': True}], output='screen'),
-        Node(package='dualrotor_ros', executable='recorder', name='recorder',
-             parameters=[os.path.join(config, 'recorder.yaml')], output='screen'),
+        Node(package='dualrotor_ros', executable='recorder', name='recorder', output='screen'),
     ])

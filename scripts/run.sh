@@ -50,8 +50,7 @@ trap stop_all EXIT
 trap 'exit 130' INT TERM
 
 # The recorder first, so that it is subscribed when the rig's first blocks come out.
-setsid "$VENV/bin/recorder" --ros-args --params-file config/recorder.yaml -p output_dir:="$out" \
-  > "$out.recorder.log" 2>&1 &
+setsid "$VENV/bin/recorder" --ros-args -p output_dir:="$out" > "$out.recorder.log" 2>&1 &
 recorder_pid=$!
 setsid "$VENV/bin/vibration" > "$out.vibration.log" 2>&1 &
 vibration_pid=$!

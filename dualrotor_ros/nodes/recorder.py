@@ -14,7 +14,8 @@ what was still queued; after SIGKILL run `dualrotor bag recover`.
 Parameters: output_dir (default recordings/dualrotor_<date-time>), topics (default: what the
 rig publishes, relative names resolved in the node namespace), topics_regex (if set, record every
 matching topic instead of the list), compression (zstd|lz4|none), split_size_bytes,
-split_duration_s (0 = no split), chunk_size (bytes, uncompressed), use_sim_time_for_log
+split_duration_s (default 600: a new file every 10 min, so that memory stays flat however long
+the recording; 0 = one file), chunk_size (bytes, uncompressed), use_sim_time_for_log
 (log_time from the ROS clock; sets use_sim_time), queue_depth, discovery_interval_s.
 """
 # First, before rclpy and numpy: a quiet Ctrl-C while the imports run (launch_guard.py).
@@ -54,6 +55,9 @@ def float_range(text, low, high):
                                    from_value=low, to_value=high, step=0.0)])
 
 
+DEFAULT_SPLIT_S = 600.0   # s, a new file every 10 min
+
+
 def default_output_dir():
     return os.path.join('recordings', time.strftime('dualrotor_%Y_%m_%d-%H_%M_%S'))
 
@@ -68,7 +72,9 @@ class Recorder(Node):
         self.declare_parameter('compression', 'zstd')
         self.declare_parameter('split_size_bytes', 0, int_range(
             'start a new file after this many bytes, 0 = no split', 0, 1 << 50))
-        self.declare_parameter('split_duration_s', 0.0, float_range(
+        # A file's chunk index stays in memory until the file is finished: without splits the
+        # recorder's memory grows with the recording (about 1 kB per chunk).
+        self.declare_parameter('split_duration_s', DEFAULT_SPLIT_S, float_range(
             'start a new file after this many seconds, 0 = no split', 0.0, 1e9))
         self.declare_parameter('chunk_size', DEFAULT_CHUNK_SIZE, int_range(
             'MCAP chunk size, bytes uncompressed', 1, 1 << 30))
@@ -92,7 +98,9 @@ class Recorder(Node):
                                 split_size_bytes=param('split_size_bytes').value or None,
                                 split_duration_s=param('split_duration_s').value or None,
                                 chunk_size=param('chunk_size').value)
-        self.get_logger().info(f'recording to {self.writer.directory}')
+        split_s = param('split_duration_s').value
+        self.get_logger().info(f'recording to {self.writer.directory}' + (
+            f' (a new file every {split_s:g} s)' if split_s else ''))
         self.recorded = {}   # topic -> (subscription, message class, write function)
         self.intake = Node('_recorder_intake', namespace=self.get_namespace(),
                            context=self.context)

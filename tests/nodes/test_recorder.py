@@ -2,7 +2,6 @@
 exactly once, in order, read back by independent readers; clean finish on SIGTERM/SIGINT;
 SIGKILL then `dualrotor bag recover`; unwritable output."""
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -13,17 +12,17 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 from dualrotor_ros.bag.reader import open_bag
-from support.bagtools import REPO, block_sequence, start_publisher
+from support.bagtools import block_sequence, start_publisher
 from support.recorder import sequences_mcap, start_recorder
 
 PUBLISH_S = 3.0
 DOMAINS = {'SIGTERM': 45, 'SIGINT': 46, 'SIGKILL': 47, 'unwritable': 48, 'split': 51}
 
 
-def record(tmp_path, domain_id, *params, params_file=None):
+def record(tmp_path, domain_id, *params):
     """Recorder + publisher run; returns (recorder process, bag dir, published counts)."""
     bag = tmp_path / 'bag'
-    recorder = start_recorder(domain_id, bag, *params, params_file=params_file)
+    recorder = start_recorder(domain_id, bag, *params)
     publisher = start_publisher(domain_id, PUBLISH_S, tmp_path / 'published.json')
     try:
         _, err = publisher.communicate(timeout=60)
@@ -57,6 +56,7 @@ def test_recorder_records_everything_once_in_order(tmp_path, signame):
     out = stop(recorder, getattr(signal, signame))
     assert recorder.returncode == 0, out
     assert 'bag finished' in out and 'Traceback' not in out
+    assert '(a new file every 600 s)' in out     # the default: memory flat however long
     expected = {'/displacement': list(range(published['blocks'])),
                 '/inner/keyphasor': list(range(published['keyphasor']))}
     assert published['blocks'] >= 0.9 * PUBLISH_S * 50
@@ -79,11 +79,10 @@ def test_recorder_records_everything_once_in_order(tmp_path, signame):
     assert result.returncode == 0, result.stderr
 
 
-def test_the_main_jobs_recorder_splits_and_loses_nothing(tmp_path):
-    # config/recorder.yaml (the main job's recorder) with its split period cut to 1 s: a 3 s run
-    # gives at least three standalone files that hold every message once, in order, between them
-    recorder, bag, published = record(tmp_path, DOMAINS['split'], 'split_duration_s:=1.0',
-                                      params_file=os.path.join(REPO, 'config', 'recorder.yaml'))
+def test_a_split_recording_loses_nothing(tmp_path):
+    # the split period cut from its default 600 s to 1 s: a 3 s run gives at least three
+    # standalone files that hold every message once, in order, between them
+    recorder, bag, published = record(tmp_path, DOMAINS['split'], 'split_duration_s:=1.0')
     out = stop(recorder, signal.SIGINT)
     assert recorder.returncode == 0, out
     assert 'bag finished' in out and 'Traceback' not in out

@@ -12,10 +12,8 @@ from support.bagtools import REPO, block_sequence, ros_env, script
 from support.rig import STARTUP_TIMEOUT_S, ClockWatch, RigProcess
 
 
-def start_recorder(domain_id, output_dir, *params, params_file=None):
+def start_recorder(domain_id, output_dir, *params):
     args = [script('recorder'), '--ros-args', '-p', f'output_dir:={output_dir}']
-    if params_file:
-        args += ['--params-file', params_file]
     for p in params:
         args += ['-p', p]
     return subprocess.Popen(args, env=ros_env(domain_id), stdout=subprocess.PIPE,
