@@ -50,7 +50,8 @@ def test_direct_route_needs_firm_points_and_a_firm_qp_stage_contradicts():
 def test_weak_chaos_and_weak_qp_carry_no_yes_for_bearing_1():
     weak = _rows([(20, 'P1', 1, 'P1'), (30, 'QP*', None, 'weak'), (51, 'C', None, 'weak')])
     parts, info = R.claim_b(weak)
-    assert parts[0][1] is True and parts[2][1] is False and parts[3][1] is False
+    # The top 20 % are all weak: the chaos part is undecided, never "yes".
+    assert parts[0][1] is True and parts[2][1] is False and parts[3][1] is None
     assert info['threshold'] is None
     firm = _rows([(20, 'P1', 1, 'P1'), (30, 'QP', None, 'QP'), (51, 'C', None, 'C')])
     parts, info = R.claim_b(firm)
@@ -155,3 +156,17 @@ def test_fig_18_holds_where_some_beta_jumps_in_the_second_zone_only():
 def test_a_weak_periodic_point_does_not_extend_the_periodic_run_of_the_onset():
     rows = _rows([(21, 'P2', 2, 'Pn'), (3, 'P2', 2, 'weak'), (10, 'C', None, 'C')])
     assert R.intermittency_onset(rows) == pytest.approx(2.05)     # after the firm P2 at 2.0
+
+
+def test_a_fraction_the_weak_points_could_make_is_undecided_and_one_they_cannot_is_no():
+    # Below 2 µm: 17 firm P1 and 3 weak of 20. 85 % firm, 100 % with the weak: undecided.
+    rows = _rows([(17, 'P1', 1, 'P1'), (3, 'QP*', None, 'weak'), (81, 'C', None, 'C')])
+    assert R.claim_b(rows)[0][0][1] is None
+    # 17 firm P1, 1 weak, 2 firm P2: 18 of 20 = 90 % with the weak one: undecided.
+    rows = _rows([(17, 'P1', 1, 'P1'), (1, 'QP*', None, 'weak'), (2, 'P2', 2, 'Pn'),
+                  (81, 'C', None, 'C')])
+    assert R.claim_b(rows)[0][0][1] is None
+    # 16 firm P1, 1 weak, 3 firm P2: at most 17 of 20 = 85 %: "no" on firm points alone.
+    rows = _rows([(16, 'P1', 1, 'P1'), (1, 'QP*', None, 'weak'), (3, 'P2', 2, 'Pn'),
+                  (81, 'C', None, 'C')])
+    assert R.claim_b(rows)[0][0][1] is False

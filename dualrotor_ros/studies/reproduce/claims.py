@@ -215,10 +215,20 @@ def _span(s):
     return f', {s[0]:g}-{s[1]:g} µm' if s else ''
 
 
+def _frac_ok(rows, classes, need):
+    """True when the firm points of ``classes`` make the fraction ``need``; None (undecided)
+    when they do not but the weak points could; False otherwise."""
+    if rows and _frac(rows, classes) >= need:
+        return True
+    if rows and _frac(rows, tuple(classes) + ('weak',)) >= need:
+        return None
+    return False
+
+
 def _single_part(rows, where):
     f_1 = _frac(rows, SINGLE)
     return (f'single-point periodic (P1) {where} ({f_1:.0%} of {len(rows)}: {census(rows)})',
-            f_1 >= RULES['periodic_frac'], False)
+            _frac_ok(rows, SINGLE, RULES['periodic_frac']), False)
 
 
 def claim_b(rows):
@@ -243,7 +253,7 @@ def claim_b(rows):
              (f'quasi-periodic stage before chaos (longest firm QP run {qp} points{_span(span)})',
               qp >= RULES['qp_run'], False),
              (f'chaos at the top 20 % of the range (firm C {f_c:.0%}; chaos threshold '
-              f'{_fmt(thr)})', f_c >= RULES['chaos_frac'], False)]
+              f'{_fmt(thr)})', _frac_ok(top, ('C',), RULES['chaos_frac']), False)]
     return parts, {'threshold': thr, 'qp_run': qp}
 
 
@@ -264,7 +274,7 @@ def claim_c(rows):
              (f'QP again in 20-28 µm (longest firm QP run {qp2}{_span(s2)})',
               qp2 >= RULES['qp_run'], False),
              (f'chaos at 28-30 µm (firm C {f_c:.0%}; chaos threshold {_fmt(thr)})',
-              f_c >= RULES['chaos_frac'], False)]
+              _frac_ok(top, ('C',), RULES['chaos_frac']), False)]
     return parts, {'threshold': thr, 'qp_run': qp1}
 
 
@@ -287,7 +297,7 @@ def claim_d(rows):
         direct = True
     parts = [_single_part(lo, 'at and below 2 µm'),
              (f'chaos above 3.5 µm (firm C {f_c:.0%} of {len(hi)}; threshold {_fmt(thr)})',
-              f_c >= RULES['chaos_frac'], False),
+              _frac_ok(hi, ('C',), RULES['chaos_frac']), False),
              (f'directly: no QP stage (firm QP {f_q:.0%} of the points above 2 µm, longest run '
               f'{qp}; weak {f_weak:.0%} of the {len(route)} points from 2 µm to the threshold)',
               direct, True)]
