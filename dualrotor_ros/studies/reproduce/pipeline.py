@@ -228,7 +228,7 @@ def reproduce(out, quick=False, jobs=None, progress=True, reuse_only=False, from
                f'{settings["intermittency_returns"]} '
                f'returns every T_eq after {settings["transient_teq"]} T_eq from the static '
                f'equilibrium, at {settings["intermittency_um"][0]:g}-'
-               f'{settings["intermittency_um"][-1]:g} µm) were recorded with '
+               f'{settings["intermittency_um"][-1]:g} µm) were recorded by a full run or '
                f'`--record-intermittency` and committed in {int_commit} ({int_subject}). '
                if len(missing) < 4 else '')
             + (f'No intermittency series in data/ for {", ".join(missing)}: those parts are '
