@@ -4,11 +4,14 @@ points they use, the jump tables and the agreement with the reference runs.
 import numpy as np
 
 from dualrotor_ros.analysis.chaos import intermittency
+from dualrotor_ros.contract.units import M_PER_UM, NM_PER_M
 
 from ..evidence import base_difference, group, reassess
 from ..sweep import jumps, row_key, split_curves
 from .data import Carried, claim_texts
 from .settings import MODELS, NOT_RUN, PERIODIC, REFERENCE_RUN, RULES, SINGLE, UM
+
+NM_PER_UM = NM_PER_M * M_PER_UM
 
 
 def by_direction(rows, direction):
@@ -366,7 +369,7 @@ def claim_a(model, s1):
     present = all(a > 1e-4 for _, a in vcl.values())
     nr = s1['nonrepeat']
     parts = [('VC line of each bearing in its deflection (' + ', '.join(
-        f'b{b} {a * 1e3:.2g} nm at {f:.3g} Hz' for b, (f, a) in vcl.items()) + ')', present,
+        f'b{b} {a * NM_PER_UM:.2g} nm at {f:.3g} Hz' for b, (f, a) in vcl.items()) + ')', present,
         False),
         (f'inner rotor periodic (non-repeat over T_eq {nr["inner"]:.3f})',
          nr['inner'] < RULES['nonrepeat_periodic'], False),

@@ -10,7 +10,7 @@ from dualrotor_ros.analysis.chaos import laminar_phases, return_map
 from dualrotor_ros.analysis.orbit import orbit
 from dualrotor_ros.analysis.spectra import amplitude_spectrum
 from dualrotor_ros.analysis.waterfall import waterfall
-from dualrotor_ros.contract.units import rpm_to_hz
+from dualrotor_ros.contract.units import M_PER_UM, NM_PER_M, rpm_to_hz
 from dualrotor_ros.model import load_parameters
 from dualrotor_ros.model.linear import _bearing_kinematics, linearise
 
@@ -112,7 +112,7 @@ def figs_4_5(model, out, s1):
     axes = fig.subplots(4, 1, sharex=True)
     for ax, b in zip(axes, (1, 2, 3, 4)):
         spec = spectra[f'Delta_{b}y']
-        ax.semilogy(spec.freq_hz, np.maximum(spec.amplitude_um * 1e3, 1e-4), lw=0.8)
+        ax.semilogy(spec.freq_hz, np.maximum(spec.amplitude_um * NM_PER_M * M_PER_UM, 1e-4), lw=0.8)
         ax.axvline(vc_of[b], color='tab:red', lw=0.6, ls='--')
         ax.set_ylabel(f'bearing {b}\ny deflection (nm)', fontsize=8)
         ax.grid(True, lw=0.3)

@@ -7,7 +7,7 @@ from multiprocessing import get_context
 
 import numpy as np
 
-from dualrotor_ros.contract.units import M_PER_UM, RAD_S_PER_RPM, RPM_PER_HZ
+from dualrotor_ros.contract.units import M_PER_UM, RAD_PER_TURN
 from dualrotor_ros.model.bearing import bearing_frequencies
 from dualrotor_ros.model import Simulator, load_parameters
 
@@ -27,8 +27,7 @@ def pool_map(fn, items, jobs):
 def vc_orders(params, speed_ratio=1.2):
     """VC orders (multiples of the inner-rotor speed) with the outer rotor at ``speed_ratio``
     times it (the paper's 1.2): bearings 1/2, 3, 4."""
-    w1 = RPM_PER_HZ * RAD_S_PER_RPM         # rad/s of one turn per second
-    vc = {b: bearing_frequencies(params, b, w1, w1 * speed_ratio).vc_hz
+    vc = {b: bearing_frequencies(params, b, RAD_PER_TURN, RAD_PER_TURN * speed_ratio).vc_hz
           for b in (1, 3, 4)}
     return {'VC 1/2': vc[1], 'VC 3': vc[3], 'VC 4': vc[4]}
 
