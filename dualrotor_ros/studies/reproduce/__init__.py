@@ -33,8 +33,8 @@ from .figures import (bifurcation_figures, branch_attractors, campbell, fig_6, f
 from .claims import (agreement, by_direction, census, chaos_threshold, claim_a, claim_b, claim_c,
                      claim_d, claim_e17, claim_e18, claim_f, claim_routes, disagreements,
                      first_not, intermittency_onset, intermittency_part, intermittency_result,
-                     jump_table, longest_run, parts_text, resonance_peaks, static_rows, verdict,
-                     verdict_class)
+                     longest_run, parts_text, static_rows, verdict, verdict_class)
+from .resonance import jump_table, resonance_peaks
 from .report import write_report
 from .pipeline import (main, main_specs, reproduce, sweep_pass)
 

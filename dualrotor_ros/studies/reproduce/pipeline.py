@@ -12,7 +12,7 @@ from ..sweep import (completeness, plot_bifurcation, plot_map, plot_resonance, r
                      run_sweeps, sweep_paths)
 from .claims import (agreement, claim_a, claim_b, claim_c, claim_d, claim_e17, claim_e18, claim_f,
                      claim_routes, disagreements, intermittency_onset, intermittency_part,
-                     intermittency_result, jump_table, resonance_peaks, static_rows)
+                     intermittency_result, static_rows)
 from .data import (Carried, PREVIOUS_ACCOUNT, claim_texts, data_commit, head_commit,
                    intermittency_path, log_rows, paper_fit_reference, previous_report, row_commits,
                    section_clearances)
@@ -20,6 +20,7 @@ from .figures import (bifurcation_figures, branch_attractors, campbell, fig_6, f
                       intermittency_figure)
 from .passes import firm_pairs, merge, second_specs
 from .report import write_report
+from .resonance import jump_table, resonance_peaks
 from .runs import (intermittency_series, map_spec, map_title, pool_map, runup, s1_run, s2_specs,
                    s3_specs, section_run)
 from .settings import (FIG_NAMES, FULL, INTERMITTENCY_MODELS, MODELS, ORBIT_FIGS, QUICK,
