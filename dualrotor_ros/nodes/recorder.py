@@ -18,12 +18,17 @@ split_duration_s (default 600: a new file every 10 min, so that memory stays fla
 the recording; 0 = one file), chunk_size (bytes, uncompressed), use_sim_time_for_log
 (log_time from the ROS clock; sets use_sim_time), queue_depth, discovery_interval_s.
 """
+from __future__ import annotations
+
 # First, before rclpy and numpy: a quiet Ctrl-C while the imports run (launch_guard.py).
 from dualrotor_ros.nodes import launch_guard  # noqa: F401
 import os
 import re
 import sys
+import threading
 import time
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -38,8 +43,11 @@ from dualrotor_ros.nodes.bag_ros import (message_class, profile_to_dict, subscri
                                          type_hash_text)
 from dualrotor_ros.nodes.lifecycle import run_node
 
+if TYPE_CHECKING:
+    from rclpy.topic_endpoint_info import TopicEndpointInfo
 
-def int_range(text, low, high):
+
+def int_range(text: str, low: int, high: int) -> ParameterDescriptor:
     """A read-only descriptor with an integer range: rclpy refuses a value outside it while
     declaring, with a reason naming the parameter and the range (one line from run_node)."""
     return ParameterDescriptor(description=f'{text}, allowed [{low}, {high}]', read_only=True,
@@ -47,7 +55,7 @@ def int_range(text, low, high):
                                                            step=1)])
 
 
-def float_range(text, low, high):
+def float_range(text: str, low: float, high: float) -> ParameterDescriptor:
     """As int_range for a float; NaN and inf are outside every range."""
     return ParameterDescriptor(description=f'{text}, allowed [{low:g}, {high:g}]',
                                read_only=True,
@@ -58,7 +66,7 @@ def float_range(text, low, high):
 DEFAULT_SPLIT_S = 600.0   # s, a new file every 10 min
 
 
-def default_output_dir():
+def default_output_dir() -> str:
     return os.path.join('recordings', time.strftime('dualrotor_%Y_%m_%d-%H_%M_%S'))
 
 
@@ -110,7 +118,7 @@ class Recorder(Node):
         self.drain_interval_s = param('drain_interval_s').value
         self.discover()
 
-    def run(self, stop):
+    def run(self, stop: threading.Event) -> None:
         """Record until `stop` is set: drain every drain_interval_s, discover and report on
         their own periods. All writer access is on this one thread."""
         next_discovery = next_report = time.monotonic()
@@ -125,13 +133,13 @@ class Recorder(Node):
                 self.publish_diagnostics()
                 next_report = now + 1.0
 
-    def selected(self, topic, types):
+    def selected(self, topic: str, types: Sequence[str]) -> bool:
         if self.topics_regex is not None:
             # Service-event topics have `---` schemas most readers cannot parse.
             return bool(self.topics_regex.search(topic)) and '/srv/' not in types[0]
         return topic in self.wanted
 
-    def discover(self):
+    def discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
             if topic in self.recorded or not self.selected(topic, types):
                 continue
@@ -144,7 +152,8 @@ class Recorder(Node):
                 continue   # only subscribers so far: wait for a publisher to learn its QoS
             self.subscribe(topic, types[0], publishers)
 
-    def subscribe(self, topic, type_name, publishers):
+    def subscribe(self, topic: str, type_name: str,
+                  publishers: Sequence[TopicEndpointInfo]) -> None:
         offered = [profile_to_dict(p.qos_profile) for p in publishers]
         type_hash = next((type_hash_text(p.topic_type_hash) for p in publishers), '')
         try:
@@ -169,13 +178,13 @@ class Recorder(Node):
         self.get_logger().info(f'recording {topic} ({type_name}, {qos.reliability.name.lower()}'
                                f', {qos.durability.name.lower()})')
 
-    def drain(self):
+    def drain(self) -> None:
         """Write every message waiting in the subscriptions (the executor never sees them)."""
         for subscription, _, on_message in self.recorded.values():
             for data, info in compat.drain_serialized(subscription):
                 on_message(data, info)
 
-    def status(self):
+    def status(self) -> DiagnosticStatus:
         """DiagnosticStatus of the recording: per-topic messages/bytes, file size, splits."""
         values = [KeyValue(key='output_dir', value=self.writer.directory),
                   KeyValue(key='file_size_bytes', value=str(self.writer.bytes_on_disk)),
@@ -188,12 +197,12 @@ class Recorder(Node):
                                 message=f'recording {len(self.recorded)} topics',
                                 hardware_id='', values=values)
 
-    def publish_diagnostics(self):
+    def publish_diagnostics(self) -> None:
         msg = DiagnosticArray(status=[self.status()])
         msg.header.stamp = self.get_clock().now().to_msg()
         self.diagnostics_pub.publish(msg)
 
-    def close(self):
+    def close(self) -> None:
         """End of the recording (dualrotor_ros.nodes.lifecycle): finish the bag, then drop the
         intake node."""
         try:
@@ -203,7 +212,7 @@ class Recorder(Node):
         finally:
             self.intake.destroy_node()
 
-    def finish(self):
+    def finish(self) -> None:
         """Write what is still queued, close the bag and log what was recorded."""
         self.drain()
         self.writer.close()
@@ -216,7 +225,7 @@ class Recorder(Node):
         self.get_logger().info('\n'.join(lines))
 
 
-def main(args=None):
+def main(args: Sequence[str] | None = None) -> int:
     # dualrotor_ros.nodes.lifecycle: SIGINT/SIGTERM end the recording loop with the context still
     # up, so the final drain (close) takes what is queued; the parameter services run on the
     # executor's side thread (the node has no timers or subscriptions: it sleeps in rcl_wait).

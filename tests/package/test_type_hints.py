@@ -12,10 +12,6 @@ PACKAGE = os.path.join(ROOT, 'dualrotor_ros')
 # Folders (and modules) whose public functions are annotated; add yours when it is done.
 COVERED = ('model', 'contract', 'tools', 'nodes', os.path.join('studies', 'sweep'),
            'compat.py')
-# Modules of a covered folder still being annotated, each with why.
-NOT_YET = {
-    os.path.join('nodes', 'recorder.py'): 'being reworked by its owner; annotated after that',
-}
 
 
 def public_functions(tree):
@@ -106,7 +102,7 @@ def outer() -> None:
 
 
 def test_public_functions_of_the_covered_folders_are_annotated():
-    modules = [m for m in _covered_modules() if m not in NOT_YET]
+    modules = list(_covered_modules())
     assert len(modules) > 40                         # the covered folders were found
     report = []
     for rel in modules:
@@ -114,12 +110,3 @@ def test_public_functions_of_the_covered_folders_are_annotated():
             report += [f'{rel}: {item}' for item in unannotated(f.read())]
     assert not report, ('public functions without type hints (annotate every parameter but '
                         'self/cls, and the return):\n' + '\n'.join(report))
-
-
-def test_not_yet_lists_only_modules_that_still_miss_hints():
-    """An entry of NOT_YET whose module is annotated (or gone) is stale: remove it."""
-    for rel in NOT_YET:
-        path = os.path.join(PACKAGE, rel)
-        assert os.path.isfile(path), f'{rel} is gone: remove it from NOT_YET'
-        with open(path, encoding='utf-8') as f:
-            assert unannotated(f.read()), f'{rel} is annotated now: remove it from NOT_YET'
