@@ -1,6 +1,7 @@
 """`dualrotor bag info|recover`: the bag tools. Bad input gives a one-line error, exit code 1."""
 import argparse
 import sys
+from typing import NoReturn
 
 from . import info, recover
 from .errors import BagError
@@ -9,7 +10,7 @@ from .errors import BagError
 class OneLineArgumentParser(argparse.ArgumentParser):
     """argparse with its usage errors on one line (`prog: error: argument --x: ...`), exit 2."""
 
-    def error(self, message):
+    def error(self, message: str) -> NoReturn:
         self.exit(2, f'{self.prog}: error: {message} (see --help)\n')
 
 

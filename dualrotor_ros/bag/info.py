@@ -7,6 +7,8 @@ from collections.abc import Callable
 
 from mcap.opcode import Opcode
 
+from dualrotor_ros.contract.units import NS_PER_S
+
 from .reader import BagReader, McapFileInfo, open_bag
 from .scan import Scanner, ScanStop, data_records
 
@@ -20,7 +22,7 @@ def _size_text(size_bytes):
 
 
 def _time_text(ns):
-    sec, nsec = divmod(ns, 1_000_000_000)
+    sec, nsec = divmod(ns, NS_PER_S)
     return f'{time.strftime("%b %d %Y %H:%M:%S", time.localtime(sec))}.{nsec:09d} ' \
            f'({sec}.{nsec:09d})'
 
@@ -49,7 +51,7 @@ def format_info(bag: BagReader) -> str:
         f'{"Bag size:":<19}{_size_text(bag.size_bytes)}',
         f'{"Storage id:":<19}mcap',
         f'{"ROS Distro:":<19}{bag.ros_distro or "unknown"}',
-        f'{"Duration:":<19}{bag.duration_ns / 1e9:.9f}s',
+        f'{"Duration:":<19}{bag.duration_ns / NS_PER_S:.9f}s',
         f'{"Start:":<19}{_time_text(bag.start_time_ns)}',
         f'{"End:":<19}{_time_text(bag.end_time_ns)}',
         f'{"Messages:":<19}{bag.message_count - sum(t.message_count for t in services)}',

@@ -1,4 +1,6 @@
 """QoS profiles as rosbag2 Jazzy stores them (metadata v9: enum values are strings)."""
+from __future__ import annotations
+
 from collections.abc import Iterable
 
 import yaml
@@ -6,9 +8,11 @@ import yaml
 INFINITE_DURATION = {'sec': 9223372036, 'nsec': 854775807}
 
 
-def qos_dict(history='unknown', depth=0, reliability='reliable', durability='volatile',
-             deadline=None, lifespan=None, liveliness='automatic',
-             liveliness_lease_duration=None, avoid_ros_namespace_conventions=False):
+def qos_dict(history: str = 'unknown', depth: int = 0, reliability: str = 'reliable',
+             durability: str = 'volatile', deadline: dict | None = None,
+             lifespan: dict | None = None, liveliness: str = 'automatic',
+             liveliness_lease_duration: dict | None = None,
+             avoid_ros_namespace_conventions: bool = False) -> dict:
     """One offered QoS profile, keys in rosbag2's order; durations default to infinite."""
     return {
         'history': history,

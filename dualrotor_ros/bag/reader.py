@@ -12,13 +12,14 @@ import os
 import re
 import struct
 import zlib
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from typing import BinaryIO, NamedTuple
 
 import yaml
 from mcap.opcode import Opcode
 from mcap.reader import SeekingReader
-from mcap.records import Footer
+from mcap.records import Footer, Statistics
 
 from .. import compat
 from . import msgdefs
@@ -66,7 +67,7 @@ class McapFileInfo:
     ros_distro: str = ''     # the ROS_DISTRO entry of older rosbag2 metadata records
 
     @property
-    def statistics(self):
+    def statistics(self) -> Statistics:
         return self.summary.statistics
 
 
@@ -242,7 +243,7 @@ class BagReader:
                 'relative_file_paths': [os.path.basename(f) for f in self.files],
                 'custom_data': None}
 
-    def close(self):
+    def close(self) -> None:
         """Nothing stays open between calls; kept for the context-manager protocol."""
 
     def __enter__(self):
@@ -253,38 +254,38 @@ class BagReader:
 
     # -- summary-level facts ----------------------------------------------------------------
     @property
-    def message_count(self):
+    def message_count(self) -> int:
         return sum(i.statistics.message_count for i in self.file_infos)
 
     @property
-    def start_time_ns(self):
+    def start_time_ns(self) -> int:
         starts = [i.statistics.message_start_time for i in self.file_infos
                   if i.statistics.message_count]
         return min(starts) if starts else 0
 
     @property
-    def end_time_ns(self):
+    def end_time_ns(self) -> int:
         ends = [i.statistics.message_end_time for i in self.file_infos
                 if i.statistics.message_count]
         return max(ends) if ends else 0
 
     @property
-    def duration_ns(self):
+    def duration_ns(self) -> int:
         return self.end_time_ns - self.start_time_ns
 
     @property
-    def size_bytes(self):
+    def size_bytes(self) -> int:
         return sum(i.size_bytes for i in self.file_infos)
 
     @property
-    def compression(self):
+    def compression(self) -> str:
         """Chunk compression used in the files: 'zstd', 'lz4', 'none' (comma-joined if mixed)."""
         kinds = sorted({c.compression or 'none' for i in self.file_infos
                         for c in i.summary.chunk_indexes})
         return ','.join(kinds) if kinds else 'none'
 
     @property
-    def ros_distro(self):
+    def ros_distro(self) -> str:
         """From metadata.yaml (v8+), else from the files' rosbag2 records; '' if unknown."""
         distro = self.metadata.get('ros_distro')
         for info in self.file_infos:
@@ -292,14 +293,14 @@ class BagReader:
         return distro or ''
 
     @property
-    def metadata_version(self):
+    def metadata_version(self) -> int:
         return self.metadata.get('version', 0)
 
     @property
-    def custom_data(self):
+    def custom_data(self) -> dict | None:
         return self.metadata.get('custom_data')
 
-    def topics(self):
+    def topics(self) -> dict[str, TopicInfo]:
         """{name: TopicInfo}, counts from the files' Statistics, QoS/hash from the channels
         (metadata.yaml fills in what the channel metadata lacks)."""
         from_yaml = {}
@@ -330,13 +331,13 @@ class BagReader:
         return topics
 
     # -- messages -----------------------------------------------------------------------------
-    def messages(self, topics=None):
+    def messages(self, topics: Iterable[str] | None = None) -> Iterator[RawMessage]:
         """RawMessage for every message (of `topics`, if given), in log-time order across files."""
         for schema, channel, message in self._records(topics):
             yield RawMessage(channel.topic, message.log_time, message.publish_time, message.data,
                              schema.name if schema else '')
 
-    def decoded(self, topics=None):
+    def decoded(self, topics: Iterable[str] | None = None) -> Iterator[tuple[str, int, object]]:
         """(topic, log_time_ns, msg) with msg decoded from the schema text stored in the file."""
         for schema, channel, message in self._records(topics):
             decode = self._decoder(schema, channel)

@@ -62,7 +62,7 @@ class Scanner:
         self.size = size
         self.data_section_crc = 0
 
-    def records(self):
+    def records(self) -> Iterator[ScannedRecord]:
         self.stream.seek(0)
         magic = self.stream.read(len(MAGIC))
         if magic != MAGIC:

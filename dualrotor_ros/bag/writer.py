@@ -6,11 +6,16 @@ with `offered_qos_profiles` + `topic_type_hash` metadata, a `rosbag2` metadata r
 at close, chunk indexes, statistics and CRCs. Schemas and channels are written again at the start
 of every split file, so each file stands alone.
 """
+from __future__ import annotations
+
 import os
 import time
+from collections.abc import Sequence
 
 import yaml
 from mcap.writer import CompressionType, Writer
+
+from dualrotor_ros.contract.units import NS_PER_S
 
 from . import msgdefs
 from .errors import BagError
@@ -119,7 +124,7 @@ class BagWriter:
         self.name = os.path.basename(self.directory.rstrip(os.sep))
         self.compression = compression
         self.split_size_bytes = split_size_bytes or None
-        self.split_duration_ns = int(split_duration_s * 1e9) if split_duration_s else None
+        self.split_duration_ns = int(split_duration_s * NS_PER_S) if split_duration_s else None
         self.chunk_size = chunk_size
         self.custom_data = dict(custom_data) if custom_data else None
         self.metadata_interval_s = metadata_interval_s
@@ -132,8 +137,9 @@ class BagWriter:
         self.write_metadata_yaml()
 
     # -- public API -------------------------------------------------------------------------
-    def add_topic(self, name, type_name, offered_qos_profiles=(), type_hash=None,
-                  schema_text=None, serialization_format='cdr'):
+    def add_topic(self, name: str, type_name: str, offered_qos_profiles: Sequence[dict] = (),
+                  type_hash: str | None = None, schema_text: str | None = None,
+                  serialization_format: str = 'cdr') -> None:
         """Declare a topic before writing to it. type_hash/schema_text default to the
         installed interface files (ament index)."""
         if name in self._topics:
@@ -151,10 +157,11 @@ class BagWriter:
         self._topics[name] = topic
         self._guard(self._register, self._files[-1], topic)
 
-    def has_topic(self, name):
+    def has_topic(self, name: str) -> bool:
         return name in self._topics
 
-    def write(self, topic, data, log_time_ns, publish_time_ns=None):
+    def write(self, topic: str, data: bytes, log_time_ns: int,
+              publish_time_ns: int | None = None) -> None:
         """Append one serialised message; log_time is the receive time (rosbag2 semantics)."""
         file = self._files[-1]
         if file.start_ns is not None and self._must_split(file, log_time_ns):
@@ -177,13 +184,13 @@ class BagWriter:
         if time.monotonic() >= self._next_metadata_write:
             self.sync()
 
-    def sync(self):
+    def sync(self) -> None:
         """Hand buffered bytes to the OS and rewrite metadata.yaml (crash insurance)."""
         self._next_metadata_write = time.monotonic() + self.metadata_interval_s
         self._guard(self._files[-1].stream.flush)
         self.write_metadata_yaml()
 
-    def close(self):
+    def close(self) -> None:
         """Finish the current file (summary, statistics, footer) and write metadata.yaml."""
         if self._closed:
             return
@@ -198,30 +205,30 @@ class BagWriter:
         self.close()
 
     @property
-    def files(self):
+    def files(self) -> list[str]:
         return [f.path for f in self._files]
 
     @property
-    def message_count(self):
+    def message_count(self) -> int:
         return sum(f.message_count for f in self._files)
 
     @property
-    def split_count(self):
+    def split_count(self) -> int:
         return len(self._files) - 1
 
     @property
-    def bytes_on_disk(self):
+    def bytes_on_disk(self) -> int:
         """Bytes handed to the files so far (finished chunks + closed files)."""
         current = self._files[-1].stream
         if current.closed:
             return sum(os.path.getsize(f.path) for f in self._files)
         return sum(os.path.getsize(f.path) for f in self._files[:-1]) + current.tell()
 
-    def topic_stats(self):
+    def topic_stats(self) -> dict[str, tuple[int, int]]:
         """{topic: (message_count, payload_bytes)}"""
         return {t.name: (t.message_count, t.bytes) for t in self._topics.values()}
 
-    def metadata(self):
+    def metadata(self) -> dict:
         """BagMetadata as a dict: the content of metadata.yaml under rosbag2_bagfile_information."""
         starts = [f.start_ns for f in self._files if f.start_ns is not None]
         ends = [f.end_ns for f in self._files if f.end_ns is not None]
@@ -256,7 +263,7 @@ class BagWriter:
             'ros_distro': ROS_DISTRO,
         }
 
-    def write_metadata_yaml(self):
+    def write_metadata_yaml(self) -> None:
         """Write metadata.yaml atomically (temp file + rename), so it is never half written."""
         path = os.path.join(self.directory, METADATA_YAML)
         text = dump_yaml({'rosbag2_bagfile_information': self.metadata()})
