@@ -42,10 +42,10 @@ class ZeroOneResult:
     lines: tuple = ()                 # line frequencies (rad per sample) that c avoids
 
     @property
-    def verdict(self):
+    def verdict(self) -> str:
         return 'chaotic' if self.K > 0.5 else 'regular'
 
-    def to_dict(self):
+    def to_dict(self) -> dict:
         return {'K': self.K, 'verdict': self.verdict, 'n_samples': self.n_samples,
                 'n_cut': self.n_cut, 'avoided_lines_rad': [float(w) for w in self.lines],
                 'K_c_quartiles': np.percentile(self.K_c, [25, 50, 75]).tolist()}
@@ -135,22 +135,22 @@ class LaminarPhases:
     tol: float
 
     @property
-    def fraction(self):
+    def fraction(self) -> float:
         n = len(self.laminar) - self.period
         return float(np.sum(self.laminar) / n) if n > 0 else 0.0
 
     @property
-    def mean_length(self):
+    def mean_length(self) -> float:
         return float(np.mean(self.lengths)) if len(self.lengths) else 0.0
 
-    def histogram(self, bins=None):
+    def histogram(self, bins: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(counts, edges) of the laminar lengths."""
         if not len(self.lengths):
             return np.zeros(0, int), np.zeros(1)
         bins = bins or max(1, min(20, int(np.ptp(self.lengths)) + 1))
         return np.histogram(self.lengths, bins=bins)
 
-    def to_dict(self):
+    def to_dict(self) -> dict:
         return {'period': self.period, 'tol': self.tol, 'fraction': self.fraction,
                 'n_laminar_phases': len(self.lengths), 'mean_length': self.mean_length,
                 'max_length': int(self.lengths.max()) if len(self.lengths) else 0}
@@ -255,10 +255,10 @@ class Intermittency:
     settling: tuple = ()              # values left out: their series still converges
 
     @property
-    def type_i(self):
+    def type_i(self) -> bool:
         return bool(self.checks) and all(self.checks.values())
 
-    def to_dict(self):
+    def to_dict(self) -> dict:
         return {'onset': self.onset, 'distance': self.distance.tolist(),
                 'period': self.period.tolist(), 'mean_length': self.mean_length.tolist(),
                 'length_cv': self.length_cv.tolist(), 'n_phases': self.n_phases.tolist(),

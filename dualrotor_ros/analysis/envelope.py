@@ -26,9 +26,13 @@ import scipy.signal as sps
 
 from ..model.bearing import BEARINGS, LINE_LABELS, all_bearing_frequencies
 from .errors import AnalysisError
-from dualrotor_ros.contract.units import UM_PER_M, rpm_to_rad_s
+from dualrotor_ros.contract.units import RAD_PER_TURN, UM_PER_M, rpm_to_rad_s
 
 if TYPE_CHECKING:
+    import os
+
+    from matplotlib.figure import Figure
+
     from .recording import Recording
 
 # A marked line counts as present at this many local floors. The floor is the lower quartile
@@ -55,20 +59,20 @@ class Marker:
     relative: float = math.nan   # amplitude / the strongest envelope line (EnvelopeSpectrum)
 
     @property
-    def prominence(self):
+    def prominence(self) -> float:
         return self.amplitude / self.floor if self.floor > 0 else math.inf   # inf floor: 0
 
     @property
-    def present(self):
+    def present(self) -> bool:
         """Above the local floor and not negligible against the strongest line (a clean,
         noise-free model has tiny lines everywhere, each of them far above its floor)."""
         return bool(self.prominence >= PROMINENCE_PRESENT and self.relative >= RELATIVE_PRESENT)
 
     @property
-    def label(self):
+    def label(self) -> str:
         return f'bearing_{self.bearing} {LINE_LABELS[self.line]}'
 
-    def to_dict(self):
+    def to_dict(self) -> dict:
         return {'bearing': self.bearing, 'line': self.line, 'label': self.label,
                 'freq_hz': self.freq_hz, 'found_hz': self.found_hz,
                 'amplitude': self.amplitude, 'floor': self.floor,
@@ -91,7 +95,7 @@ class EnvelopeSpectrum:
     markers: list = field(default_factory=list)
     speeds_hz: tuple = ()              # (f_I, f_II) signed shaft frequencies used
 
-    def line(self, f_hz, search_hz=None):
+    def line(self, f_hz: float, search_hz: float | None = None) -> tuple[float, float]:
         """(freq_hz, amplitude) of the largest bin within +-search_hz (default: one ENBW)."""
         half = self.enbw_hz if search_hz is None else search_hz
         sel = np.abs(self.freq_hz - f_hz) <= half
@@ -101,7 +105,7 @@ class EnvelopeSpectrum:
         i = np.flatnonzero(sel)[np.argmax(self.amplitude[sel])]
         return float(self.freq_hz[i]), float(self.amplitude[i])
 
-    def floor(self, f_hz, exclude_hz=None):
+    def floor(self, f_hz: float, exclude_hz: float | None = None) -> float:
         """Lower quartile of the amplitudes within +-3 Hz (at least 10 ENBW) of f_hz, the bins
         within +-exclude_hz (default 2 ENBW) left out."""
         ex = 2 * self.enbw_hz if exclude_hz is None else exclude_hz
@@ -109,7 +113,7 @@ class EnvelopeSpectrum:
         sel = (d <= max(_FLOOR_HALF_WIDTH_HZ, 10 * self.enbw_hz)) & (d > ex) & (self.freq_hz > 0)
         return float(np.percentile(self.amplitude[sel], 25)) if sel.any() else math.nan
 
-    def check(self, marker):
+    def check(self, marker: Marker) -> Marker:
         """Fill a marker's found line (the largest bin within one bin of it), amplitude and
         local floor. A bin that is not a local maximum lies on the flank of another line: its
         prominence is then reported as 0 (not present)."""
@@ -124,18 +128,19 @@ class EnvelopeSpectrum:
         return marker
 
     @property
-    def reference(self):
+    def reference(self) -> float:
         """The strongest envelope line from 2 bins up to top_hz."""
         sel = (self.freq_hz >= 2 * self.resolution_hz) & (self.freq_hz <= self.top_hz)
         return float(np.max(self.amplitude[sel])) if sel.any() else 0.0
 
     @property
-    def top_hz(self):
+    def top_hz(self) -> float:
         """Upper end of the defect-line range: 3x the highest marker (or 10 bins)."""
         top = max([3 * m.freq_hz for m in self.markers] + [10 * self.resolution_hz])
         return min(top, float(self.freq_hz[-1]))
 
-    def peaks(self, n=5, f_min_hz=None, f_max_hz=None):
+    def peaks(self, n: int = 5, f_min_hz: float | None = None,
+              f_max_hz: float | None = None) -> list[tuple[float, float]]:
         """The n largest local maxima from f_min_hz (default 2 bins) up to f_max_hz (default:
         everything) as (Hz, amplitude)."""
         lo = 2 * self.resolution_hz if f_min_hz is None else f_min_hz
@@ -146,15 +151,15 @@ class EnvelopeSpectrum:
         idx = idx[np.argsort(self.amplitude[idx])[::-1][:n]]
         return [(float(self.freq_hz[i]), float(self.amplitude[i])) for i in idx]
 
-    def label(self):
+    def label(self) -> str:
         return (f'band {self.band_hz[0]:.4g}-{self.band_hz[1]:.4g} Hz, Δf = '
                 f'{self.resolution_hz:.3g} Hz, {self.averages} avg')
 
-    def display(self, value):
+    def display(self, value: float) -> str:
         scale, unit = UNIT_SCALE.get(self.unit, (1.0, self.unit))
         return f'{value * scale:.3g} {unit}'
 
-    def to_dict(self):
+    def to_dict(self) -> dict:
         return {'channel': self.channel, 'unit': self.unit, 'band_hz': list(self.band_hz),
                 'resolution_hz': self.resolution_hz, 'enbw_hz': self.enbw_hz,
                 'averages': self.averages, 'speeds_hz': list(self.speeds_hz),
@@ -163,7 +168,8 @@ class EnvelopeSpectrum:
                           for f, a in self.peaks(8, f_max_hz=self.top_hz)],
                 'markers': [m.to_dict() for m in self.markers]}
 
-    def plot(self, path=None, svg=False, f_max_hz=None, title=''):
+    def plot(self, path: str | os.PathLike | None = None, svg: bool = False,
+             f_max_hz: float | None = None, title: str = '') -> tuple[Figure, dict]:
         """Figure of the envelope spectrum with every marker drawn; returns (fig, numbers)."""
         from matplotlib.figure import Figure
 
@@ -294,5 +300,5 @@ def recording_envelope(rec: Recording, channel: str, band_hz: tuple[float, float
         w_i, w_o = recording_speeds(rec)
         markers = kinematic_markers(params, w_i, w_o)
         direction = -1.0 if params.get('drive.outer_direction', 1) < 0 else 1.0
-        speeds_hz = (w_i / (2 * math.pi), direction * w_o / (2 * math.pi))
+        speeds_hz = (w_i / RAD_PER_TURN, direction * w_o / RAD_PER_TURN)
     return envelope_spectrum(x, fs, band_hz, resolution_hz, channel, unit, markers, speeds_hz)

@@ -12,7 +12,7 @@ step, and the recorded fault state (the ``faults`` topic) as text.
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import math
 from dataclasses import dataclass, field
@@ -24,9 +24,13 @@ from .errors import AnalysisError
 from .spectra import full_spectrum
 from .vectors import revolution_fit
 from dualrotor_ros.contract.units import UM_PER_M as UM  # display: m -> µm
-from dualrotor_ros.contract.units import rpm_to_hz
+from dualrotor_ros.contract.units import S_PER_NS, rpm_to_hz
 
 if TYPE_CHECKING:
+    import os
+
+    from matplotlib.figure import Figure
+
     from .recording import Recording
 
 WHIRL_ORDERS = (1 / 3, 1 / 2, 1.0, 2.0, 3.0)
@@ -56,18 +60,18 @@ class WhirlSplit:
     spectrum: object = None         # the spectra.FullSpectrum it came from
 
     @property
-    def backward_ratio_1x(self):
+    def backward_ratio_1x(self) -> float:
         i = self.orders.index(1.0)
         return self.backward_um[i] / self.forward_um[i] if self.forward_um[i] > 0 else math.inf
 
-    def text(self):
+    def text(self) -> str:
         parts = [f'{_ORDER_LABEL.get(o, f"{o:g}X")} {f:.3g}/{b:.3g}'
                  for o, f, b in zip(self.orders, self.forward_um, self.backward_um)]
         return (f'whirl {self.pair[0][:-2]}: forward/backward µm at ' + ', '.join(parts)
                 + f'; backward/forward 1X {self.backward_ratio_1x:.3g}, band '
                 f'{self.band_hz[0]:.3g}-{self.band_hz[1]:.4g} Hz {self.band_backward_ratio:.3g}')
 
-    def to_dict(self):
+    def to_dict(self) -> dict:
         return {'pair': list(self.pair), 'shaft_hz': self.shaft_hz,
                 'orders': list(self.orders), 'forward_um': self.forward_um.tolist(),
                 'backward_um': self.backward_um.tolist(),
@@ -75,7 +79,8 @@ class WhirlSplit:
                 'band_backward_ratio': self.band_backward_ratio, 'band_hz': list(self.band_hz),
                 'resolution_hz': self.resolution_hz}
 
-    def plot(self, path=None, svg=False, title=''):
+    def plot(self, path: str | os.PathLike | None = None, svg: bool = False,
+             title: str = '') -> tuple[Figure, dict]:
         from matplotlib.figure import Figure
 
         from .plots import save
@@ -132,7 +137,7 @@ def whirl_split(x: ArrayLike, y: ArrayLike, fs: float, shaft_hz: float,
 
 
 def recording_whirl(rec: Recording, x_probe: str, y_probe: str, rotor: str = 'inner',
-                    **kw) -> WhirlSplit:
+                    **kw: Any) -> WhirlSplit:
     t, rpm = rec.speed_rpm(rotor)
     sel = (t >= rec.t_start) & (t <= rec.t_end)
     shaft_hz = rpm_to_hz(float(np.mean(rpm[sel] if sel.any() else rpm)))
@@ -160,10 +165,10 @@ class VectorChange:
     cause: str = ''
 
     @property
-    def change(self):
+    def change(self) -> np.ndarray:
         return self.after - self.before
 
-    def text(self):
+    def text(self) -> str:
         rows = []
         for i, o in enumerate(self.orders):
             rows.append(f'{o}X {_vec_text(self.before[i])} -> {_vec_text(self.after[i])} '
@@ -171,7 +176,7 @@ class VectorChange:
         return (f'vector change {self.probe} at {self.t_step_s:.4g} s'
                 + (f' ({self.cause})' if self.cause else '') + ': ' + '; '.join(rows))
 
-    def to_dict(self):
+    def to_dict(self) -> dict:
         def vec(c):
             return {'amplitude_um_pp': 2 * abs(c) * UM,
                     'phase_lag_deg': math.degrees(-np.angle(c)) % 360,
@@ -182,7 +187,8 @@ class VectorChange:
                 'orders': {f'{o}X': {'before': vec(b), 'after': vec(a), 'change': vec(a - b)}
                            for o, b, a in zip(self.orders, self.before, self.after)}}
 
-    def plot(self, path=None, svg=False, title=''):
+    def plot(self, path: str | os.PathLike | None = None, svg: bool = False,
+             title: str = '') -> tuple[Figure, dict]:
         """Polar view (phase lag clockwise from the top as in rig software) of the vectors."""
         from matplotlib.figure import Figure
 
@@ -233,7 +239,7 @@ def vector_change(t: ArrayLike, x: ArrayLike, kp: ArrayLike, t_step_s: float, re
 
 
 def recording_vector_change(rec: Recording, probe: str, t_step_s: float, rotor: str = 'inner',
-                            **kw) -> VectorChange:
+                            **kw: Any) -> VectorChange:
     kp = rec.keyphasor(rotor, minimum=6, why='a vector change across a step')
     return vector_change(rec.time(), rec.probe(probe), kp, t_step_s, probe=probe, rotor=rotor,
                          **kw)
@@ -252,7 +258,7 @@ class GroundTruth:
     changes: list = field(default_factory=list)   # dicts with time_s (sim) and t_rec_s
     scenario: str = None
 
-    def steps(self):
+    def steps(self) -> list[tuple[float, str]]:
         """[(t_rec_s, 'param old -> new, ...')] grouped by change time."""
         groups = {}
         for c in self.changes:
@@ -260,7 +266,7 @@ class GroundTruth:
                 f"{c['parameter']} {c['previous']:.4g} -> {c['new']:.4g}")
         return sorted((t, ', '.join(v)) for t, v in groups.items())
 
-    def lines(self, limit=12):
+    def lines(self, limit: int = 12) -> list[str]:
         out = [f"  ground truth ({self.scenario or 'scenario ?'}): active: "
                + ('; '.join(self.active) if self.active else 'none (healthy, ideal instruments)')]
         steps = self.steps()
@@ -270,7 +276,7 @@ class GroundTruth:
             out.append(f'    ... {len(steps) - limit} more change time(s) in summary.json')
         return out
 
-    def to_dict(self):
+    def to_dict(self) -> dict:
         return {'scenario': self.scenario, 'active': list(self.active),
                 'state': dict(self.state), 'changes': list(self.changes)}
 
@@ -303,7 +309,7 @@ def ground_truth(rec: Recording) -> GroundTruth | None:
     if not rec.faults:
         return None
     data = rec.faults[-1][1] or {}
-    t0_s = rec.t0_ns * 1e-9
+    t0_s = rec.t0_ns * S_PER_NS
     changes = []
     for i, c in enumerate(data.get('changes', []) or []):
         _check_change(i, c)

@@ -33,20 +33,20 @@ class Orbit:
     mean_x_um: float = 0.0            # removed DC (shaft centreline position)
     mean_y_um: float = 0.0
 
-    def direction(self):
+    def direction(self) -> str:
         """'forward' if the orbit turns from x to y (with the rotors), else 'backward'."""
         x, y = self.x_um, self.y_um
         ok = np.isfinite(x) & np.isfinite(y)
         area = 0.5 * np.sum(x[ok][:-1] * y[ok][1:] - x[ok][1:] * y[ok][:-1])
         return 'forward' if area > 0 else 'backward'
 
-    def peak_to_peak_um(self):
+    def peak_to_peak_um(self) -> tuple[float, float, float]:
         """(x pk-pk, y pk-pk, S_max,pp ≈ 2 max radius) in µm."""
         x, y = self.x_um, self.y_um
         return (float(np.nanmax(x) - np.nanmin(x)), float(np.nanmax(y) - np.nanmin(y)),
                 float(2 * np.nanmax(np.hypot(x, y))))
 
-    def to_dict(self, max_points=20000):
+    def to_dict(self, max_points: int = 20000) -> dict:
         step = max(1, len(self.t_s) // max_points)
         return {'probes': list(self.probes), 'rotor': self.rotor, 'filter': self.filter,
                 'direction': self.direction(), 'mean_x_um': self.mean_x_um,

@@ -4,13 +4,28 @@ Every function takes a result object, draws it, optionally saves PNG (+ SVG when
 and returns ``(figure, numbers)`` where numbers is the dict written to the JSON report.
 Axes are in µm (pk-pk where the label says pp), Hz and r/min.
 """
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from dualrotor_ros.contract.units import rpm_to_hz
 from matplotlib.figure import Figure
 from scipy.signal import find_peaks
+
+if TYPE_CHECKING:
+    from .chaos import ZeroOneResult
+    from .orbit import Orbit
+    from .poincare import Classification, PoincareMap
+    from .spectra import FullSpectrum, Spectrum
+    from .waterfall import Waterfall
+
+# At most this many spectrum lines are drawn in a cascade.
+_MAX_CASCADE_ROWS = 60
 
 KP_STYLE = dict(marker='o', s=36, facecolors='white', edgecolors='black', zorder=5,
                 linewidths=1.2, label='Keyphasor')
@@ -20,7 +35,8 @@ def _figure(size=(6.4, 4.8)):
     return Figure(figsize=size, layout='constrained')
 
 
-def save(fig, path, svg=False, dpi=120):
+def save(fig: Figure, path: str | os.PathLike | None, svg: bool = False,
+         dpi: int = 120) -> list[Path]:
     """Write fig to path (.png forced) and beside it an .svg when asked; returns the paths."""
     if path is None:
         return []
@@ -38,7 +54,8 @@ def _title(ax, text, sub=''):
     ax.set_title(text + (f'\n{sub}' if sub else ''), fontsize=10)
 
 
-def plot_orbit(orb, path=None, svg=False, title=''):
+def plot_orbit(orb: Orbit, path: str | os.PathLike | None = None, svg: bool = False,
+               title: str = '') -> tuple[Figure, dict]:
     fig = _figure((5.6, 5.6))
     ax = fig.add_subplot()
     ax.plot(orb.x_um, orb.y_um, lw=0.8, color='tab:blue')
@@ -60,7 +77,9 @@ def plot_orbit(orb, path=None, svg=False, title=''):
     return fig, orb.to_dict()
 
 
-def plot_timebase(t_s, signals_um, names, kp_t_s=(), path=None, svg=False, title=''):
+def plot_timebase(t_s: np.ndarray, signals_um: Sequence[np.ndarray], names: Sequence[str],
+                  kp_t_s: Sequence[float] = (), path: str | os.PathLike | None = None,
+                  svg: bool = False, title: str = '') -> tuple[Figure, dict]:
     """Stacked traces in µm against time with a vertical mark at each keyphasor."""
     fig = _figure((7.5, 1.6 + 1.3 * len(names)))
     axes = fig.subplots(len(names), 1, sharex=True, squeeze=False)[:, 0]
@@ -76,7 +95,9 @@ def plot_timebase(t_s, signals_um, names, kp_t_s=(), path=None, svg=False, title
     return fig, {'names': list(names)}
 
 
-def plot_spectrum(spec, path=None, svg=False, title='', f_max_hz=None, marks=None):
+def plot_spectrum(spec: Spectrum, path: str | os.PathLike | None = None, svg: bool = False,
+                  title: str = '', f_max_hz: float | None = None,
+                  marks: Mapping[str, float] | None = None) -> tuple[Figure, dict]:
     """marks: {label: freq_hz} drawn as labelled vertical lines (e.g. VC lines)."""
     fig = _figure((7.5, 4.2))
     ax = fig.add_subplot()
@@ -97,7 +118,9 @@ def plot_spectrum(spec, path=None, svg=False, title='', f_max_hz=None, marks=Non
     return fig, numbers
 
 
-def plot_full_spectrum(fsp, path=None, svg=False, title='', f_max_hz=None):
+def plot_full_spectrum(fsp: FullSpectrum, path: str | os.PathLike | None = None,
+                       svg: bool = False, title: str = '',
+                       f_max_hz: float | None = None) -> tuple[Figure, dict]:
     fig = _figure((7.5, 4.2))
     ax = fig.add_subplot()
     fwd = fsp.freq_hz >= 0
@@ -125,8 +148,11 @@ def plot_full_spectrum(fsp, path=None, svg=False, title='', f_max_hz=None):
     return fig, numbers
 
 
-def plot_waterfall(wf, path=None, svg=False, title='', f_max_hz=None, orders=(1, 2),
-                   log=False, floor_db=-60.0, zero_to_peak=False):
+def plot_waterfall(wf: Waterfall, path: str | os.PathLike | None = None, svg: bool = False,
+                   title: str = '', f_max_hz: float | None = None,
+                   orders: Sequence[float] = (1, 2),
+                   log: bool = False, floor_db: float = -60.0,
+                   zero_to_peak: bool = False) -> tuple[Figure, dict]:
     """Cascade: one spectrum line per segment, offset by its speed; order lines dashed.
 
     zero_to_peak: amplitudes 0-pk (the reproduction's convention) instead of pk-pk.
@@ -145,7 +171,7 @@ def plot_waterfall(wf, path=None, svg=False, title='', f_max_hz=None, orders=(1,
         h_top = -floor_db
     else:
         height, h_top = amp, top
-    step = max(1, len(wf.speed_rpm) // 60)
+    step = max(1, len(wf.speed_rpm) // _MAX_CASCADE_ROWS)
     rows = range(0, len(wf.speed_rpm), step)
     spacing = max(np.ptp(wf.speed_rpm), 1.0) / max(len(rows) - 1, 1)
     scale = 3.0 * spacing / h_top     # tallest peak spans three rows
@@ -175,7 +201,8 @@ def plot_waterfall(wf, path=None, svg=False, title='', f_max_hz=None, orders=(1,
     return fig, numbers
 
 
-def plot_bode(bode, path=None, svg=False, title=''):
+def plot_bode(bode: dict, path: str | os.PathLike | None = None, svg: bool = False,
+              title: str = '') -> tuple[Figure, dict]:
     """bode: dict from vectors.bode_data. Phase lag grows downward, as on rig software."""
     fig = _figure((7.5, 5.6))
     ax_p, ax_a = fig.subplots(2, 1, sharex=True)
@@ -192,7 +219,8 @@ def plot_bode(bode, path=None, svg=False, title=''):
     return fig, {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in bode.items()}
 
 
-def plot_polar(bode, path=None, svg=False, title=''):
+def plot_polar(bode: dict, path: str | os.PathLike | None = None, svg: bool = False,
+               title: str = '') -> tuple[Figure, dict]:
     """0° at the transducer (top); lag grows opposite to rotation (rotation x -> y is CCW)."""
     fig = _figure((5.6, 5.6))
     ax = fig.add_subplot(projection='polar')
@@ -208,7 +236,9 @@ def plot_polar(bode, path=None, svg=False, title=''):
                  'phase_lag_deg': np.asarray(bode['polar_lag_deg']).tolist()}
 
 
-def plot_poincare(pm, classification=None, path=None, svg=False, title='', dofs=(0, 1)):
+def plot_poincare(pm: PoincareMap, classification: Classification | None = None,
+                  path: str | os.PathLike | None = None, svg: bool = False, title: str = '',
+                  dofs: tuple[int, int] = (0, 1)) -> tuple[Figure, dict]:
     fig = _figure((5.6, 5.6))
     ax = fig.add_subplot()
     pts = pm.points_um
@@ -230,7 +260,8 @@ def plot_poincare(pm, classification=None, path=None, svg=False, title='', dofs=
     return fig, numbers
 
 
-def plot_zero_one(res, path=None, svg=False, title=''):
+def plot_zero_one(res: ZeroOneResult, path: str | os.PathLike | None = None, svg: bool = False,
+                  title: str = '') -> tuple[Figure, dict]:
     fig = _figure((6.4, 4.0))
     ax = fig.add_subplot()
     ax.plot(res.c, res.K_c, '.', ms=4)

@@ -21,7 +21,7 @@ and the spectral flatness (broadband chaos gives a flat spectrum, lines give ~0)
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -51,7 +51,7 @@ class Classification:
     def __str__(self):
         return f'{self.label} ({self.kind})'
 
-    def to_dict(self):
+    def to_dict(self) -> dict:
         return {'label': self.label, 'kind': self.kind, 'period': self.period,
                 'evidence': self.evidence}
 
@@ -215,13 +215,13 @@ class PoincareMap:
     period_s: float = None            # mean time between points
 
     @property
-    def points_um(self):
+    def points_um(self) -> np.ndarray:
         return self.points * UM
 
-    def classify(self, lyapunov=None, **kw):
+    def classify(self, lyapunov: float | None = None, **kw: Any) -> Classification:
         return classify_motion(self.points, lyapunov, **kw)
 
-    def to_dict(self):
+    def to_dict(self) -> dict:
         return {'at': self.at, 'probes': list(self.probes), 'revs_per_point': self.revs_per_point,
                 'period_s': self.period_s, 't_s': self.t_s.tolist(),
                 'points_um': self.points_um.tolist()}

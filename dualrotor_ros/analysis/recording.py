@@ -16,7 +16,8 @@ import yaml
 
 from dualrotor_ros.contract import topics as T
 from .errors import AnalysisError
-from dualrotor_ros.contract.units import RPM_PER_HZ, RPM_PER_RAD_S
+from dualrotor_ros.contract.units import (MS_PER_S, NS_PER_S, RPM_PER_HZ, RPM_PER_RAD_S,
+                                          S_PER_NS)
 
 
 @dataclass
@@ -50,30 +51,30 @@ class Recording:
 
     # -- basic geometry of the record ---------------------------------------------------------
     @property
-    def n(self):
+    def n(self) -> int:
         return len(next(iter(self.samples.values()))) if self.samples else 0
 
     @property
-    def duration(self):
+    def duration(self) -> float:
         return self.n / self.fs
 
     @property
-    def t_end(self):
+    def t_end(self) -> float:
         return self.t_start + self.duration
 
     @property
-    def probe_names(self):
+    def probe_names(self) -> list[str]:
         return list(self.samples)
 
     @property
-    def accelerometer_names(self):
+    def accelerometer_names(self) -> list[str]:
         return list(self.acceleration)
 
-    def acceleration_time(self):
+    def acceleration_time(self) -> np.ndarray:
         m = len(next(iter(self.acceleration.values()))) if self.acceleration else 0
         return self.acceleration_t_start + np.arange(m) / (self.acceleration_fs or 1.0)
 
-    def accelerometer(self, name):
+    def accelerometer(self, name: str) -> np.ndarray:
         try:
             return self.acceleration[name]
         except KeyError:
@@ -82,10 +83,10 @@ class Recording:
                 f"accelerometers present: {', '.join(self.acceleration) or 'none'} (topic "
                 f"'{T.ACCELERATION}', {T.TYPES[T.ACCELERATION]})") from None
 
-    def time(self):
+    def time(self) -> np.ndarray:
         return self.t_start + np.arange(self.n) / self.fs
 
-    def probe(self, name):
+    def probe(self, name: str) -> np.ndarray:
         try:
             return self.samples[name]
         except KeyError:
@@ -93,14 +94,14 @@ class Recording:
                 f"no probe '{name}' in {self.source or 'the recording'}; "
                 f"probes present: {', '.join(self.samples) or 'none'}") from None
 
-    def probe_info(self, name):
+    def probe_info(self, name: str) -> dict:
         """The rig_info entry of a probe ({name, body, angle_rad, ...}), or {} if not described."""
         for p in self.rig_info.get('probes', []) or []:
             if isinstance(p, dict) and p.get('name') == name:
                 return p
         return {}
 
-    def xy_pair(self, name):
+    def xy_pair(self, name: str) -> tuple[str, str]:
         """Probe pair for an orbit: 'inner_disk' or 'inner_disk_x' -> ('inner_disk_x', '..._y')."""
         base = name[:-2] if name.endswith(('_x', '_y')) else name
         x, y = base + '_x', base + '_y'
@@ -111,7 +112,7 @@ class Recording:
                 f"probes present: {', '.join(self.samples)}")
         return x, y
 
-    def require_duration(self, seconds, why):
+    def require_duration(self, seconds: float, why: str) -> None:
         if self.duration + 0.5 / self.fs < seconds:
             raise AnalysisError(
                 f'{why} needs at least {seconds:.4g} s of contiguous data; the selected window '
@@ -119,7 +120,8 @@ class Recording:
                 'Record longer, widen --start/--end, or ask for a coarser resolution.')
 
     # -- rotors ---------------------------------------------------------------------------------
-    def keyphasor(self, rotor='inner', minimum=2, why='this analysis'):
+    def keyphasor(self, rotor: str = 'inner', minimum: int = 2,
+                  why: str = 'this analysis') -> np.ndarray:
         """Keyphasor instants of ``rotor`` inside the sample window (s)."""
         if rotor not in T.ROTORS:
             raise AnalysisError(f"unknown rotor '{rotor}'; choose one of {', '.join(T.ROTORS)}")
@@ -135,7 +137,7 @@ class Recording:
                 f"({have} in the whole recording). Record '{topic}' or widen the window.")
         return kp
 
-    def speed_rpm(self, rotor='inner'):
+    def speed_rpm(self, rotor: str = 'inner') -> tuple[np.ndarray, np.ndarray]:
         """(t s, speed r/min) per revolution from the keyphasor, else from joint_states."""
         kp = np.asarray(self.keyphasors.get(rotor, ()), dtype=float)
         if len(kp) >= 2:
@@ -147,12 +149,12 @@ class Recording:
                 f"'{T.JOINT_STATES}' in the recording")
         return np.asarray(t), np.asarray(w) * RPM_PER_RAD_S
 
-    def speed_rpm_at(self, t, rotor='inner'):
+    def speed_rpm_at(self, t: float | np.ndarray, rotor: str = 'inner') -> np.ndarray:
         ts, rpm = self.speed_rpm(rotor)
         return np.interp(t, ts, rpm)
 
     # -- windows --------------------------------------------------------------------------------
-    def window(self, start=None, end=None):
+    def window(self, start: float | None = None, end: float | None = None) -> Recording:
         """Sub-recording over [start, end) s (recording time); None keeps that end."""
         start = self.t_start if start is None else float(start)
         end = self.t_end if end is None else float(end)
@@ -171,7 +173,7 @@ class Recording:
                        t_start=self.t_start + i0 / self.fs, acceleration=accel,
                        acceleration_t_start=accel_start)
 
-    def select(self, probes):
+    def select(self, probes: Iterable[str]) -> Recording:
         """Only these probes (unknown names raise with the list of those present)."""
         return replace(self, samples={p: self.probe(p) for p in probes})
 
@@ -214,10 +216,10 @@ def _block_columns(msg, want, topic=T.DISPLACEMENT, what='probe'):
 
 def _spans(stamps_ns, widths, fs):
     """Split blocks into contiguous spans; returns (list of (i_first, i_last)), gaps list."""
-    tol_ns = 0.5e9 / fs + 2
+    tol_ns = 0.5 * NS_PER_S / fs + 2
     spans, gaps, first = [], [], 0
     for i in range(len(stamps_ns) - 1):
-        expected = stamps_ns[i] + widths[i] * 1e9 / fs
+        expected = stamps_ns[i] + widths[i] * NS_PER_S / fs
         jump = stamps_ns[i + 1] - expected
         if abs(jump) > tol_ns:
             spans.append((first, i))
@@ -296,13 +298,13 @@ def recording_from_messages(messages: Iterable[tuple[str, int, object]],
     fs = _sample_rate(rig_info, stamps, widths)
     t0_ns = int(stamps[0])
     spans, gaps = _spans(stamps, widths, fs)
-    span_times = [((stamps[a] - t0_ns) * 1e-9, (stamps[b] - t0_ns) * 1e-9 + widths[b] / fs)
+    span_times = [((stamps[a] - t0_ns) * S_PER_NS, (stamps[b] - t0_ns) * S_PER_NS + widths[b] / fs)
                   for a, b in spans]
     lo = span_times[0][0] if start is None else float(start)
     hi = span_times[-1][1] if end is None else float(end)
     chosen = [k for k, (a, b) in enumerate(span_times) if a - 0.5 / fs <= lo and hi <= b + 0.5 / fs]
     if not chosen:
-        gap_txt = '; '.join(f'{(g - t0_ns) * 1e-9:.6g} s: {j * 1e-9 * 1e3:+.4g} ms'
+        gap_txt = '; '.join(f'{(g - t0_ns) * S_PER_NS:.6g} s: {j * S_PER_NS * MS_PER_S:+.4g} ms'
                             for g, j in gaps)
         span_txt = ', '.join(f'{a:.6g}-{b:.6g} s' for a, b in span_times)
         raise AnalysisError(
@@ -313,13 +315,13 @@ def recording_from_messages(messages: Iterable[tuple[str, int, object]],
     data = np.concatenate([blk[1] for blk in blocks[a:b + 1]], axis=0)
     rec = Recording(
         samples={p: np.ascontiguousarray(data[:, i]) for i, p in enumerate(want)},
-        fs=fs, t_start=(stamps[a] - t0_ns) * 1e-9,
-        keyphasors={r: (np.array(sorted(v), dtype=np.int64) - t0_ns) * 1e-9
+        fs=fs, t_start=(stamps[a] - t0_ns) * S_PER_NS,
+        keyphasors={r: (np.array(sorted(v), dtype=np.int64) - t0_ns) * S_PER_NS
                     for r, v in kp_ns.items()},
         speeds={r: _speed_series(js.get(j, []), t0_ns)
                 for r, j in zip(T.ROTORS, T.ROTOR_JOINTS)},
         rig_info=rig_info, t0_ns=t0_ns, source=source,
-        gaps=[((g - t0_ns) * 1e-9, j * 1e-9) for g, j in gaps],
+        gaps=[((g - t0_ns) * S_PER_NS, j * S_PER_NS) for g, j in gaps],
         faults=_fault_times(fault_msgs, block_log, fs, t0_ns))
     if accel_blocks:
         _attach_acceleration(rec, accel_blocks, accel_names, t0_ns)
@@ -355,14 +357,14 @@ def _fault_times(fault_msgs, block_log, fs, t0_ns):
         return []
     block_log = sorted(block_log)
     logs = np.array([b[0] for b in block_log], dtype=np.int64)
-    offsets = np.array([b[0] - b[1] - int(round(b[2] * 1e9 / fs)) for b in block_log],
+    offsets = np.array([b[0] - b[1] - int(round(b[2] * NS_PER_S / fs)) for b in block_log],
                        dtype=np.int64)
     out = []
     for log_ns, data in sorted(fault_msgs, key=lambda m: m[0]):
         k = int(np.clip(np.searchsorted(logs, log_ns), 1, len(logs) - 1)) if len(logs) > 1 else 0
         if len(logs) > 1 and abs(logs[k - 1] - log_ns) <= abs(logs[k] - log_ns):
             k -= 1
-        out.append(((log_ns - int(offsets[k]) - t0_ns) * 1e-9, data))
+        out.append(((log_ns - int(offsets[k]) - t0_ns) * S_PER_NS, data))
     return out
 
 
@@ -373,11 +375,11 @@ def _attach_acceleration(rec, accel_blocks, accel_names, t0_ns):
     widths = np.array([len(b[1]) for b in accel_blocks])
     fs = rec.fs
     if len(stamps) >= 2 and stamps[-1] > stamps[0]:
-        measured = float(np.median(widths[:-1] * 1e9 / np.diff(stamps).clip(min=1)))
+        measured = float(np.median(widths[:-1] * NS_PER_S / np.diff(stamps).clip(min=1)))
         if abs(measured - rec.fs) > 1e-3 * rec.fs:   # own rate (the rig's is the probes')
             fs = measured
     spans, gaps = _spans(stamps, widths, fs)
-    times = [((stamps[a] - t0_ns) * 1e-9, (stamps[b] - t0_ns) * 1e-9 + widths[b] / fs)
+    times = [((stamps[a] - t0_ns) * S_PER_NS, (stamps[b] - t0_ns) * S_PER_NS + widths[b] / fs)
              for a, b in spans]
     # The span overlapping the displacement span most.
     overlap = [min(b, rec.t_end) - max(a, rec.t_start) for a, b in times]
@@ -389,14 +391,14 @@ def _attach_acceleration(rec, accel_blocks, accel_names, t0_ns):
     series = {n: np.ascontiguousarray(data[:, i]) for i, n in enumerate(accel_names)}
     series, t_start = _cut_series(series, fs, times[k][0], rec.t_start, rec.t_end)
     rec.acceleration, rec.acceleration_fs, rec.acceleration_t_start = series, fs, t_start
-    rec.acceleration_gaps = [((g - t0_ns) * 1e-9, j * 1e-9) for g, j in gaps]
+    rec.acceleration_gaps = [((g - t0_ns) * S_PER_NS, j * S_PER_NS) for g, j in gaps]
 
 
 def _speed_series(pairs, t0_ns):
     if not pairs:
         return np.empty(0), np.empty(0)
     a = np.array(pairs, dtype=float)
-    return (a[:, 0] - t0_ns) * 1e-9, a[:, 1]
+    return (a[:, 0] - t0_ns) * S_PER_NS, a[:, 1]
 
 
 def _sample_rate(rig_info, stamps, widths):
@@ -405,7 +407,7 @@ def _sample_rate(rig_info, stamps, widths):
     measured = None
     if len(stamps) >= 2 and stamps[-1] > stamps[0]:
         # Median of per-block rates ignores the odd gap.
-        per_block = widths[:-1] * 1e9 / np.diff(stamps).clip(min=1)
+        per_block = widths[:-1] * NS_PER_S / np.diff(stamps).clip(min=1)
         measured = float(np.median(per_block))
     if declared is not None:
         fs = float(declared)

@@ -8,7 +8,7 @@ resolution.
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from dataclasses import asdict, dataclass
 
@@ -59,7 +59,7 @@ class Spectrum(_Lines):
     averages: int
     probe: str = ''
 
-    def peaks(self, n=5, min_um=0.0):
+    def peaks(self, n: int = 5, min_um: float = 0.0) -> list[tuple[float, float]]:
         """The n largest local maxima as (freq_hz, amplitude_um) sorted by amplitude."""
         idx, _ = sps.find_peaks(np.r_[0.0, self.amplitude_um, 0.0])
         idx = idx - 1
@@ -67,7 +67,7 @@ class Spectrum(_Lines):
         idx = idx[np.argsort(self.amplitude_um[idx])[::-1][:n]]
         return [(float(self.freq_hz[i]), float(self.amplitude_um[i])) for i in idx]
 
-    def line(self, f_hz, search_hz=None):
+    def line(self, f_hz: float, search_hz: float | None = None) -> tuple[float, float]:
         """Amplitude (µm 0-pk) of the largest bin within ±search_hz (default 1 ENBW) of f_hz."""
         half = self.enbw_hz if search_hz is None else search_hz
         sel = np.abs(self.freq_hz - f_hz) <= half
@@ -90,14 +90,14 @@ class FullSpectrum(_Lines):
     averages: int
     probes: tuple = ()
 
-    def line(self, f_hz, search_hz=None):
+    def line(self, f_hz: float, search_hz: float | None = None) -> tuple[float, float]:
         """(freq_hz, amplitude_um) of the largest bin near f_hz (signed: <0 = backward)."""
         half = self.enbw_hz if search_hz is None else search_hz
         sel = np.abs(self.freq_hz - f_hz) <= half
         i = np.flatnonzero(sel)[np.argmax(self.amplitude_um[sel])]
         return float(self.freq_hz[i]), float(self.amplitude_um[i])
 
-    def forward_backward(self, f_hz):
+    def forward_backward(self, f_hz: float) -> tuple[float, float]:
         """(forward, backward) circle radii in µm at |f_hz|: the orbit's whirl split."""
         return self.line(abs(f_hz))[1], self.line(-abs(f_hz))[1]
 
@@ -165,11 +165,11 @@ def full_spectrum(x: ArrayLike, y: ArrayLike, fs: float, window: str = 'hann',
                         _ENBW_BINS[window] * fs / nperseg, nperseg, navg, tuple(probes))
 
 
-def recording_spectrum(rec: Recording, probe: str, **kw) -> Spectrum:
+def recording_spectrum(rec: Recording, probe: str, **kw: Any) -> Spectrum:
     return amplitude_spectrum(rec.probe(probe), rec.fs, probe=probe, **kw)
 
 
 def recording_full_spectrum(rec: Recording, x_probe: str, y_probe: str,
-                            **kw) -> FullSpectrum:
+                            **kw: Any) -> FullSpectrum:
     return full_spectrum(rec.probe(x_probe), rec.probe(y_probe), rec.fs,
                          probes=(x_probe, y_probe), **kw)

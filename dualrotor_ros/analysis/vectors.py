@@ -44,12 +44,12 @@ class VectorSet:
     rotor: str = 'inner'
     slow_roll_rpm: float = None
 
-    def mean_vector(self):
+    def mean_vector(self) -> tuple[float, float]:
         """(amplitude_um_pp, phase_lag_deg) of the vector-averaged revolutions."""
         c = np.mean(self.complex_m)
         return _amp_pp_um(c), _lag_deg(c)
 
-    def compensated(self, slow_roll_rpm, band_rpm=None):
+    def compensated(self, slow_roll_rpm: float, band_rpm: float | None = None) -> VectorSet:
         """Slow-roll compensation: subtract the mean vector measured near slow_roll_rpm."""
         band = max(0.02 * slow_roll_rpm, 1.0) if band_rpm is None else band_rpm
         sel = np.abs(self.speed_rpm - slow_roll_rpm) <= band
@@ -62,11 +62,11 @@ class VectorSet:
         return VectorSet(self.order, self.t_s, self.speed_rpm, _amp_pp_um(c), _lag_deg(c), c,
                          self.probe, self.rotor, slow_roll_rpm)
 
-    def label(self):
+    def label(self) -> str:
         amp, lag = self.mean_vector()
         return f'{self.order}X {amp:.3g} µm pp ∠{lag:.0f}°'
 
-    def to_dict(self):
+    def to_dict(self) -> dict:
         return {'probe': self.probe, 'rotor': self.rotor, 'order': self.order,
                 'slow_roll_rpm': self.slow_roll_rpm, 't_s': self.t_s.tolist(),
                 'speed_rpm': self.speed_rpm.tolist(),

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from dataclasses import dataclass
 
@@ -34,24 +34,24 @@ class Waterfall:
     rotor: str = 'inner'
 
     @property
-    def amplitude_um_pp(self):
+    def amplitude_um_pp(self) -> np.ndarray:
         return 2.0 * self.amplitude_um
 
-    def ridge(self, f_min_hz=0.0):
+    def ridge(self, f_min_hz: float = 0.0) -> np.ndarray:
         """Frequency of the largest line of each segment above f_min_hz."""
         sel = self.freq_hz >= f_min_hz
         return self.freq_hz[sel][np.argmax(self.amplitude_um[:, sel], axis=1)]
 
-    def order_track(self, order=1.0):
+    def order_track(self, order: float = 1.0) -> np.ndarray:
         """Amplitude (µm 0-pk) along the order line f = order * speed / 60 (nearest bin)."""
         f = order * rpm_to_hz(self.speed_rpm)
         idx = np.clip(np.round(f / self.resolution_hz).astype(int), 0, len(self.freq_hz) - 1)
         return self.amplitude_um[np.arange(len(idx)), idx]
 
-    def label(self):
+    def label(self) -> str:
         return f'{self.window} window, Δf = {self.resolution_hz:.4g} Hz'
 
-    def to_dict(self):
+    def to_dict(self) -> dict:
         return {'probe': self.probe, 'rotor': self.rotor, 'window': self.window,
                 'resolution_hz': self.resolution_hz, 'enbw_hz': self.enbw_hz,
                 'freq_hz': self.freq_hz.tolist(), 't_s': self.t_s.tolist(),
@@ -92,7 +92,8 @@ def waterfall(x: ArrayLike, fs: float, speed_rpm_of_t: Callable[[np.ndarray], Ar
                      fs / nperseg, _ENBW_BINS[window] * fs / nperseg, probe, rotor)
 
 
-def recording_waterfall(rec: Recording, probe: str, rotor: str = 'inner', **kw) -> Waterfall:
+def recording_waterfall(rec: Recording, probe: str, rotor: str = 'inner',
+                        **kw: Any) -> Waterfall:
     rec.speed_rpm(rotor)              # raises early, saying which topics would give a speed
     return waterfall(rec.probe(probe), rec.fs, lambda t: rec.speed_rpm_at(t, rotor),
                      t_start=rec.t_start, probe=probe, rotor=rotor, **kw)

@@ -19,6 +19,7 @@ RAD_PER_TURN = 2.0 * math.pi             # rad in one turn: Hz * RAD_PER_TURN ->
 NS_PER_S = 1_000_000_000                 # ns in one second (int: stamps stay exact integers)
 S_PER_NS = 1e-9                          # seconds in one ns: ns * S_PER_NS -> s
 NM_PER_M = 1e9                           # nm in one metre: m * NM_PER_M -> nm
+MS_PER_S = 1e3                           # ms in one second: s * MS_PER_S -> ms
 
 
 def rpm_to_rad_s(rpm: float | np.ndarray) -> float | np.ndarray:

@@ -31,5 +31,8 @@ def test_turn_and_time_conversions():
     assert type(units.NS_PER_S) is int and units.NS_PER_S == 10 ** 9
     assert divmod(int(round(1.5 * units.NS_PER_S)), units.NS_PER_S) == (1, 500_000_000)
     assert units.S_PER_NS * units.NS_PER_S == pytest.approx(1.0, rel=1e-15)
+    # 1 s = 1000 ms; a 250 µs jump is 0.25 ms
+    assert units.MS_PER_S == 1000.0
+    assert 250_000 * units.S_PER_NS * units.MS_PER_S == pytest.approx(0.25, rel=1e-15)
     # 1 µm = 1000 nm
     assert units.NM_PER_M == pytest.approx(1000.0 * units.UM_PER_M, rel=1e-15)

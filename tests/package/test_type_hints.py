@@ -10,7 +10,8 @@ import os
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 PACKAGE = os.path.join(ROOT, 'dualrotor_ros')
 # Folders (and modules) whose public functions are annotated; add yours when it is done.
-COVERED = ('model', 'contract', 'tools', 'nodes', 'bag', os.path.join('studies', 'sweep'),
+COVERED = ('model', 'contract', 'tools', 'nodes', 'bag', 'analysis',
+           os.path.join('studies', 'sweep'),
            'compat.py')
 
 
