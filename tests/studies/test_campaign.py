@@ -261,3 +261,20 @@ def test_the_example_spec_is_valid_and_its_committed_index_matches_it():
     assert [r['run_id'] for r in rows] == [r['run_id'] for r in runs]
     assert all(C._same_run(row, run) for row, run in zip(rows, runs))
     assert all(r['status'] == 'ok' and len(r['sha256']) == 64 for r in rows)
+
+
+def test_the_committed_index_holds_the_bags_the_code_writes_now(tmp_path):
+    # The committed index stands for its bags (sha256): one run of each fault kind and race
+    # location, the faults present from the start where the spec has them, written again by
+    # today's code give those bytes. A change to the kernel or the streams that moves a bag
+    # fails here, and the example must then be run again and recommitted.
+    example = C.load_spec(REPO / 'config' / 'campaigns' / 'example.yaml')
+    with open(REPO / 'docs' / 'campaigns' / 'example_index.csv', newline='') as f:
+        committed = {r['run_id']: r['sha256'] for r in csv.DictReader(f)}
+    picked = {}
+    for run in example.runs():
+        picked.setdefault((run['fault'], run['location']), run)
+    assert len(picked) >= 6
+    for run in picked.values():
+        row = C.run_one({'run': run, 'settings': example.settings, 'out': str(tmp_path)})
+        assert row['status'] == 'ok' and row['sha256'] == committed[run['run_id']], run['run_id']
