@@ -19,9 +19,13 @@ its kind's evidence holds) or 'weak'.
 ``same_attractor`` and ``coexisting`` compare the returns of runs that started differently
 (static equilibrium, continuation up, continuation down) at the same parameter value.
 """
+from __future__ import annotations
+
 import math
+from collections.abc import Mapping, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 
 from dualrotor_ros.analysis.chaos import zero_one_test
@@ -35,7 +39,7 @@ REPEAT_TOL = 2e-9          # m: the periodicity tolerance, also the 0-1 test's r
 ZERO_ONE_MIN = 40          # returns
 
 
-def group(label):
+def group(label: str) -> str:
     """'P', 'Q', 'C', 'U' or '~' (not converged) of a class label ('' -> '?')."""
     if not label:
         return '?'
@@ -46,11 +50,11 @@ def group(label):
     return 'Q' if label.startswith('QP') else label[0]
 
 
-def kind(label):
+def kind(label: str) -> str:
     return KIND_OF.get(group(label), 'failed')
 
 
-def base_difference(x, periods=(1, 2, 4)):
+def base_difference(x: ArrayLike, periods: Sequence[int] = (1, 2, 4)) -> tuple[np.ndarray, int]:
     """x_n - x_(n-k) for the k (of ``periods``) that leaves the least: removes the base
     orbit's own lines, so what remains is the torus line or the broadband part."""
     x = np.asarray(x, float)
@@ -59,7 +63,7 @@ def base_difference(x, periods=(1, 2, 4)):
     return x[best:] - x[:-best], best
 
 
-def zero_one_series(late, tol_m=REPEAT_TOL):
+def zero_one_series(late: np.ndarray, tol_m: float = REPEAT_TOL) -> tuple[np.ndarray, int]:
     """(series, k) for the 0-1 test from window B's returns (n, dof) in m: x_I as it is when
     the returns repeat within tol_m (k = 0; differencing an exact orbit would leave only its
     rounding noise, which reads as chaos), else x_I differenced over the base period k (a large
@@ -70,7 +74,7 @@ def zero_one_series(late, tol_m=REPEAT_TOL):
     return base_difference(late[:, 0])
 
 
-def zero_one_k(late, tol_m=REPEAT_TOL):
+def zero_one_k(late: np.ndarray, tol_m: float = REPEAT_TOL) -> float | None:
     """K of the 0-1 test on window B's returns (None with fewer than ZERO_ONE_MIN)."""
     x, _ = zero_one_series(late, tol_m)
     if len(x) < ZERO_ONE_MIN:
@@ -78,8 +82,9 @@ def zero_one_k(late, tol_m=REPEAT_TOL):
     return zero_one_test(x, min_samples=ZERO_ONE_MIN, resolution=tol_m).K
 
 
-def is_firm(g, two_windows, first_group, curve_passed, commensurate, flatness, lam, lam_err,
-            k01):
+def is_firm(g: str, two_windows: bool, first_group: str, curve_passed: bool | None,
+            commensurate: bool | None, flatness: float | None, lam: float | None,
+            lam_err: float | None, k01: float | None) -> bool:
     """Whether a class of group g has all of its kind's evidence (module docstring)."""
     err = lam_err if lam_err is not None and math.isfinite(lam_err) else 0.0
     if g == 'P':                # window A periodic or contracting towards it (P~)
@@ -96,8 +101,9 @@ def is_firm(g, two_windows, first_group, curve_passed, commensurate, flatness, l
     return False
 
 
-def assess(points_a, points_b=None, lam=None, lam_err=None, keyphasor_x=None,
-           forced_quasiperiodic=False):
+def assess(points_a: ArrayLike, points_b: ArrayLike | None = None, lam: float | None = None,
+           lam_err: float | None = None, keyphasor_x: ArrayLike | None = None,
+           forced_quasiperiodic: bool = False) -> tuple[str, str, dict]:
     """Class, kind, confidence and the evidence numbers of a run's Poincaré returns.
 
     points_a, points_b: (n, dof) returns in m of the first window and of the window after the
@@ -130,7 +136,7 @@ def assess(points_a, points_b=None, lam=None, lam_err=None, keyphasor_x=None,
     return label, kind(label), ev
 
 
-def reassess(row, late, two_windows):
+def reassess(row: Mapping, late: np.ndarray, two_windows: bool) -> tuple[str, float | None]:
     """(confidence, K01) of a sweep CSV row from its stored evidence and window B's returns
     late (n, dof) m, by the rules of ``assess``: the verdicts can be re-derived from the
     tables without re-simulating. two_windows: the run had the doubled-transient check."""
@@ -143,7 +149,7 @@ def reassess(row, late, two_windows):
     return ('firm' if firm else 'weak'), k01
 
 
-def still_settling(x, ratio=0.85):
+def still_settling(x: ArrayLike, ratio: float = 0.85) -> bool:
     """Whether a return series x (n,) is still converging: the rms of its base difference
     over the second half below ``ratio`` of that over the first half (a settled torus or
     strange attractor keeps it level; an orbit being approached shrinks it)."""
@@ -156,7 +162,7 @@ def still_settling(x, ratio=0.85):
     return bool(first > 0 and np.sqrt(np.mean(d[h:] ** 2)) < ratio * first)
 
 
-def branch_confidence(row, returns):
+def branch_confidence(row: Mapping, returns: ArrayLike) -> tuple[str, float | None]:
     """(confidence, K01) of a continuation row with lambda, its window (n, dof) m split in two
     halves that stand for windows A and B of a static start (``reassess``)."""
     pts = np.asarray(returns, float)
@@ -173,7 +179,7 @@ def _coords(points):
     return p if p.ndim == 2 else p[:, None]
 
 
-def attractor_distance(a, b):
+def attractor_distance(a: ArrayLike, b: ArrayLike) -> float:
     """Symmetric mean nearest-neighbour distance between two return sets (same unit)."""
     a, b = _coords(a), _coords(b)
     d_ab = cKDTree(b).query(a)[0].mean()
@@ -186,7 +192,8 @@ def _family(k):
     return 'periodic' if k == 'not converged' else k
 
 
-def same_attractor(a, b, kind_a=None, kind_b=None, tol=5e-8, rel=0.15):
+def same_attractor(a: ArrayLike, b: ArrayLike, kind_a: str | None = None,
+                   kind_b: str | None = None, tol: float = 5e-8, rel: float = 0.15) -> bool:
     """True when two return sets lie on one attractor: same kind (when given; a P~ run counts
     as periodic), and then either (both exactly periodic) a mean nearest-neighbour distance
     between the sets within tol (absolute, the unit of the points), or (otherwise) means that
@@ -207,9 +214,11 @@ def same_attractor(a, b, kind_a=None, kind_b=None, tol=5e-8, rel=0.15):
     return bool(np.all(shift <= tol + rel * spread))
 
 
-def coexisting(branches, tol=5e-8, rel=0.15,
-               comparable=('periodic', 'not converged', 'quasi-periodic', 'chaotic',
-                           'forced quasi-periodic'), by_kind=True):
+def coexisting(branches: Mapping[str, Mapping[float, tuple[str, ArrayLike]]], tol: float = 5e-8,
+               rel: float = 0.15,
+               comparable: Sequence[str] = ('periodic', 'not converged', 'quasi-periodic',
+                                            'chaotic', 'forced quasi-periodic'),
+               by_kind: bool = True) -> dict[float, list[list[str]]]:
     """Values where runs from different starts end on different attractors.
 
     branches: {start name: {value: (kind, returns (n, dof))}}. Runs whose kind is not in

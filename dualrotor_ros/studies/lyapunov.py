@@ -7,15 +7,22 @@ shadow is pulled back to distance d0 along the same direction (Benettin's method
 growth rate is lambda in 1/s: < -0.5 periodic, about 0 quasi-periodic, > 2 chaotic (§9).
 The per-interval growth rates are kept, so lambda comes with a standard error from batch means.
 """
+from __future__ import annotations
+
 import copy
 import math
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from dualrotor_ros.model import layout as L
 
+if TYPE_CHECKING:
+    from dualrotor_ros.model.simulator import Block, Simulator
 
-def separation(z_a, z_b, velocity_weight=1e-3):
+
+def separation(z_a: ArrayLike, z_b: ArrayLike, velocity_weight: float = 1e-3) -> float:
     """docs/model.md §9 norm of z_a - z_b: positions (m, rad) plus weighted velocities."""
     d = np.asarray(z_a, float) - np.asarray(z_b, float)
     d[L.N_DOF:] *= velocity_weight
@@ -47,7 +54,7 @@ class TangentPair:
     def _set_offset(self, unit):
         self.shadow.set_state(self.sim.z + self.d0 * unit)
 
-    def advance(self, n_samples):
+    def advance(self, n_samples: int) -> Block:
         """Advance both by n_samples and renormalise; returns the reference's Block."""
         block = self.sim.advance(n_samples)
         self.shadow.advance(n_samples)
@@ -64,11 +71,11 @@ class TangentPair:
         return block
 
     @property
-    def exponent(self):
+    def exponent(self) -> float:
         """lambda (1/s) averaged over the intervals so far."""
         return self.log_sum / self.elapsed_s if self.elapsed_s > 0 else float('nan')
 
-    def restart(self):
+    def restart(self) -> None:
         """A fresh shadow at d0 along the current separation direction (after the reference
         ran alone for a while); the accumulated intervals are kept."""
         self.shadow = copy.deepcopy(self.sim)
@@ -77,12 +84,12 @@ class TangentPair:
         self._set_offset(direction / separation(direction, 0.0, self.velocity_weight))
 
     @property
-    def uncertainty(self):
+    def uncertainty(self) -> float:
         """Standard error of lambda (1/s) from batch means over the intervals so far."""
         return exponent_uncertainty(self.rates)
 
 
-def exponent_uncertainty(rates, n_batches=5):
+def exponent_uncertainty(rates: ArrayLike, n_batches: int = 5) -> float:
     """Standard error of the mean growth rate from n_batches contiguous batch means; the first
     intervals, where the offset turns into the most unstable direction, count like the rest."""
     rates = np.asarray(rates, float)
@@ -92,7 +99,8 @@ def exponent_uncertainty(rates, n_batches=5):
     return float(np.std(means, ddof=1) / math.sqrt(n_batches))
 
 
-def largest_lyapunov(sim, interval_samples, n_intervals, **kw):
+def largest_lyapunov(sim: Simulator, interval_samples: int, n_intervals: int,
+                     **kw: Any) -> float:
     """lambda (1/s) over n_intervals renormalisation intervals, starting from sim's state."""
     pair = TangentPair(sim, **kw)
     for _ in range(int(n_intervals)):

@@ -33,6 +33,9 @@ def test_turn_and_time_conversions():
     assert units.S_PER_NS * units.NS_PER_S == pytest.approx(1.0, rel=1e-15)
     # 1 s = 1000 ms; a 250 µs jump is 0.25 ms
     assert units.MS_PER_S == 1000.0
+    # 1 min = 60 s: 5400 s is an hour and a half
+    assert units.S_PER_MIN == 60.0
+    assert 5400.0 / units.S_PER_MIN == 90.0
     assert 250_000 * units.S_PER_NS * units.MS_PER_S == pytest.approx(0.25, rel=1e-15)
     # 1 µm = 1000 nm
     assert units.NM_PER_M == pytest.approx(1000.0 * units.UM_PER_M, rel=1e-15)

@@ -10,9 +10,7 @@ import os
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 PACKAGE = os.path.join(ROOT, 'dualrotor_ros')
 # Folders (and modules) whose public functions are annotated; add yours when it is done.
-COVERED = ('model', 'contract', 'tools', 'nodes', 'bag', 'analysis',
-           os.path.join('studies', 'sweep'),
-           'compat.py')
+COVERED = ('model', 'contract', 'tools', 'nodes', 'bag', 'analysis', 'studies', 'compat.py')
 
 
 def public_functions(tree):

@@ -18,9 +18,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 PACKAGE = os.path.join(ROOT, 'dualrotor_ros')
 UNITS = os.path.join('contract', 'units.py')
 # Folders (and modules) whose owners have moved their conversions to units.py; add yours.
-COVERED = ('model', 'contract', 'tools', 'nodes', 'bag', 'analysis',
-           os.path.join('studies', 'sweep'),
-           'compat.py')
+COVERED = ('model', 'contract', 'tools', 'nodes', 'bag', 'analysis', 'studies', 'compat.py')
 CONVERSION_FACTORS = {1e-9, 1e9, 1e-6, 1e6, 1e-3, 1e3, 60.0, 30.0}
 NS_PER_S = 1_000_000_000
 # (module, flagged expression): why that literal is not a unit conversion.

@@ -1,9 +1,13 @@
 """Verdicts: one rule per claim of the paper (``claim_a`` ... ``claim_e18``), the counts of firm
 points they use, the jump tables and the agreement with the reference runs.
 """
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
 import numpy as np
 
-from dualrotor_ros.analysis.chaos import intermittency
+from dualrotor_ros.analysis.chaos import Intermittency, intermittency
 from dualrotor_ros.contract.units import M_PER_UM, NM_PER_M
 
 from ..evidence import base_difference, group, reassess
@@ -11,15 +15,18 @@ from ..sweep import row_key
 from .data import Carried, claim_texts
 from .settings import MODELS, NOT_RUN, PERIODIC, REFERENCE_RUN, RULES, SINGLE, UM
 
+# (text, passed: True / False / None (undecided) / NOT_RUN, exclusive) of one part of a claim.
+Part = tuple[str, bool | str | None, bool]
+
 NM_PER_UM = NM_PER_M * M_PER_UM
 
 
-def by_direction(rows, direction):
+def by_direction(rows: Sequence[dict], direction: str) -> list[dict]:
     return sorted([r for r in rows if r['direction'] == direction],
                   key=lambda r: r['value_display'])
 
 
-def intermittency_onset(rows):
+def intermittency_onset(rows: Sequence[dict]) -> float | None:
     """Clearance (µm) where the periodic motion the paper reports at 2 µm is lost: midway
     between the last static-start firm periodic point (any period) of the periodic run
     through or below 2 µm and the next point; None without such a run."""
@@ -43,7 +50,8 @@ def intermittency_onset(rows):
     return 0.5 * (rs[i]['value_display'] + rs[i + 1]['value_display'])
 
 
-def intermittency_result(series, onset):
+def intermittency_result(series: Mapping[float, np.ndarray],
+                         onset: float | None) -> Intermittency | str:
     """analysis.chaos.intermittency on the (x_I, y_I) series in µm, or why not (a string)."""
     if onset is None:
         return 'no loss of periodic motion near 2 µm in the bifurcation data'
@@ -54,7 +62,7 @@ def intermittency_result(series, onset):
 
 
 # -- verdicts ---------------------------------------------------------------------------------
-def verdict(parts):
+def verdict(parts: Sequence[Part]) -> str:
     """parts: [(text, passed, exclusive)], passed True / False / None (undecided: weak points
     stand where firm ones would decide) / NOT_RUN. An exclusive part that fails (the model
     firmly shows what the paper rules out) makes it 'contradicted'; a part whose runs do not
@@ -69,12 +77,12 @@ def verdict(parts):
     return 'partly reproduced' if n_ok else 'not reproduced'
 
 
-def parts_text(parts):
+def parts_text(parts: Sequence[Part]) -> str:
     mark = {True: 'yes', False: 'no', None: 'undecided', NOT_RUN: 'not run'}
     return '; '.join(f'{t}: {mark[ok]}' for t, ok, _ in parts)
 
 
-def verdict_class(row, late, two_windows):
+def verdict_class(row: dict, late: np.ndarray | None, two_windows: bool) -> str:
     """'P1', 'Pn', 'QP', 'C' for a firm static-start point, 'weak' otherwise; re-derives the
     row's confidence and K01 from its stored evidence and window-B returns late (n, 4) m
     (evidence.reassess), so the rules apply alike to fresh runs and to committed tables."""
@@ -99,7 +107,7 @@ def _frac(rows, classes):
     return (sum(r['vclass'] in classes for r in rows) / len(rows)) if rows else float('nan')
 
 
-def census(rows):
+def census(rows: Sequence[dict]) -> str:
     """'P1 a, Pn b (P2 x2, P4 x3), QP c, C d, weak e' of the rows' verdict classes."""
     n = {k: sum(r['vclass'] == k for r in rows) for k in ('P1', 'Pn', 'QP', 'C', 'weak')}
     pn = {}
@@ -112,7 +120,8 @@ def census(rows):
             f'weak {n["weak"]}')
 
 
-def longest_run(rows, classes):
+def longest_run(rows: Sequence[dict], classes: str | Sequence[str]
+                ) -> tuple[int, tuple[float, float] | None]:
     """(length, (first, last) value) of the longest run of consecutive points in classes."""
     classes = (classes,) if isinstance(classes, str) else classes
     best, cur, start, best_span = 0, 0, None, None
@@ -127,7 +136,8 @@ def longest_run(rows, classes):
     return best, best_span
 
 
-def chaos_threshold(rows, window_um=1.0, frac=0.7):
+def chaos_threshold(rows: Sequence[dict], window_um: float = 1.0,
+                    frac: float = 0.7) -> float | None:
     """Smallest clearance from which at least frac of the points within window_um are firm
     chaos (the point itself firm chaos); None if never."""
     for r in rows:
@@ -139,7 +149,8 @@ def chaos_threshold(rows, window_um=1.0, frac=0.7):
     return None
 
 
-def first_not(rows, classes, above=-1.0):
+def first_not(rows: Sequence[dict], classes: Sequence[str],
+              above: float = -1.0) -> tuple[float | None, str]:
     r = next((r for r in rows if r['value_display'] >= above and r['vclass'] not in classes),
              None)
     return (r['value_display'], r['class'] + ('' if r['vclass'] != 'weak' else ', weak')) \
@@ -170,7 +181,7 @@ def _single_part(rows, where):
             _frac_ok(rows, SINGLE, RULES['periodic_frac']), False)
 
 
-def claim_b(rows):
+def claim_b(rows: Sequence[dict]) -> tuple[list[Part], dict]:
     lo = _sel(rows, hi=2.0 - 1e-6)
     thr = chaos_threshold(rows)
     onset, onset_cls = first_not(rows, SINGLE)
@@ -196,7 +207,7 @@ def claim_b(rows):
     return parts, {'threshold': thr, 'qp_run': qp}
 
 
-def claim_c(rows):
+def claim_c(rows: Sequence[dict]) -> tuple[list[Part], dict]:
     lo = _sel(rows, hi=5.0 - 1e-6)
     qp1, s1 = longest_run(_sel(rows, 5.0, 18.0), 'QP')
     p20, s20 = longest_run(_sel(rows, 18.0, 22.0), SINGLE)
@@ -217,7 +228,7 @@ def claim_c(rows):
     return parts, {'threshold': thr, 'qp_run': qp1}
 
 
-def claim_d(rows):
+def claim_d(rows: Sequence[dict]) -> tuple[list[Part], dict]:
     lo = _sel(rows, hi=2.0)
     hi = _sel(rows, 3.5 + 1e-6)
     f_c = _frac(hi, ('C',))
@@ -243,7 +254,7 @@ def claim_d(rows):
     return parts, {'threshold': thr, 'qp_run': qp, 'direct': direct}
 
 
-def intermittency_part(res):
+def intermittency_part(res: Intermittency | str | None) -> Part:
     """Type-I intermittency: analysis.chaos.intermittency on the recorded return series."""
     if res is None:
         return ('intermittency: no return series past the onset in the data', None, False)
@@ -270,7 +281,7 @@ def intermittency_part(res):
             + (f'; {checks}' if checks else '') + ')', res.type_i, False)
 
 
-def claim_routes(model, res):
+def claim_routes(model: str, res: dict) -> list[Part]:
     thr = {b: res['claim_info'][b]['threshold'] for b in res['claim_info']}
     qp = {b: res['claim_info'][b]['qp_run'] for b in res['claim_info']}
     inner = [b for b in (1, 2) if b in thr]
@@ -300,7 +311,7 @@ def claim_routes(model, res):
     return parts
 
 
-def claim_a(model, s1):
+def claim_a(model: str, s1: dict) -> list[Part]:
     vcl = s1['vc_lines']
     present = all(a > 1e-4 for _, a in vcl.values())
     nr = s1['nonrepeat']
@@ -318,7 +329,7 @@ def claim_a(model, s1):
     return parts
 
 
-def claim_f(fig6):
+def claim_f(fig6: dict) -> list[Part]:
     o = fig6['orders']
     vcn = list(fig6['vc_orders'])
 
@@ -334,7 +345,8 @@ def claim_f(fig6):
             (f'little change in rotor II (×{go:.2g})', 1 / g <= go <= g, False)]
 
 
-def claim_e17(jt, peaks_by_beta):
+def claim_e17(jt: Mapping[tuple[float, str], dict],
+              peaks_by_beta: Mapping[float, Sequence[float]]) -> list[Part]:
     betas = sorted({b for b, _ in jt})
     hyst = {b: [c for d in ('up', 'down') for c in jt.get((b, d), {}).get('chains', [])
                 if c[2]] for b in betas}
@@ -365,7 +377,8 @@ def claim_e17(jt, peaks_by_beta):
             (f'hysteresis band grows with β ({band_text})', grows, False)]
 
 
-def claim_e18(jt, peaks0):
+def claim_e18(jt: Mapping[tuple[float, str], dict],
+              peaks0: Sequence[float]) -> tuple[list[Part], float | None]:
     if len(peaks0) < 2:
         return [('two resonance zones found at β = 0', False, False)], None
     boundary = 0.5 * (peaks0[0] + peaks0[1])
@@ -395,7 +408,8 @@ def claim_e18(jt, peaks0):
              f'{"; ".join(zone[1]) or "none"})', not zone[1], False)], boundary
 
 
-def agreement(model, b, rows, ref):
+def agreement(model: str, b: int, rows: Sequence[dict],
+              ref: Mapping[tuple[str, int, float], str]) -> tuple[int, int] | None:
     """(agree, n) by P/Q/C group against the reference fine run at the shared clearances."""
     if model not in REFERENCE_RUN:
         return None
@@ -412,7 +426,7 @@ def agreement(model, b, rows, ref):
     return agree, n
 
 
-def disagreements(results):
+def disagreements(results: dict) -> list[str]:
     """Every part of a claim that fails, per model (carried claims: their previous lines)."""
     out = []
     texts = claim_texts()
@@ -428,7 +442,8 @@ def disagreements(results):
     return out or ['none found by the rules above']
 
 
-def static_rows(rows, point_rows, two_windows):
+def static_rows(rows: Sequence[dict], point_rows: Sequence[dict],
+                two_windows: bool) -> list[dict]:
     """Static-start rows sorted by value, each with its verdict class ('vclass')."""
     late = {}
     for p in point_rows:

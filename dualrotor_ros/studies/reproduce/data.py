@@ -1,11 +1,15 @@
 """Reference tables (package data in studies/data), the intermittency series files, and what
 ``--from-data`` carries from an existing REPORT.md and reads from git about data/.
 """
+from __future__ import annotations
+
 import csv
 import gzip
 import io
+import os
 import subprocess
 import time
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -18,7 +22,7 @@ from dualrotor_ros.model.kernel_build import source_hash
 from .settings import MODELS, SCENARIO, UM
 
 
-def data_rows(name):
+def data_rows(name: str) -> list[dict[str, str]]:
     """Rows of a CSV table in studies/data (lines starting with # are comments)."""
     try:
         text = resources.files('dualrotor_ros.studies').joinpath('data', name).read_text()
@@ -29,54 +33,54 @@ def data_rows(name):
     return list(csv.DictReader(io.StringIO('\n'.join(lines))))
 
 
-def s1_expected(model):
+def s1_expected(model: str) -> list[tuple[str, float, float]]:
     return [(r['signal'], float(r['line_hz']), float(r['amplitude_um']))
             for r in data_rows('s1_expected.csv') if r['model'] == model]
 
 
-def critical_reference():
+def critical_reference() -> dict[tuple[str, str], tuple[int, ...]]:
     return {(r['model'], r['excitation']): tuple(int(v) for v in r['rpm'].split())
             for r in data_rows('critical_speeds.csv')}
 
 
-def jump_reference():
+def jump_reference() -> dict[tuple[str, str, float, str], str]:
     return {(r['model'], r['excitation'], float(r['beta']), r['direction']): r['jumps']
             for r in data_rows('jump_reference.csv')}
 
 
-def reference_classes():
+def reference_classes() -> dict[int, list[tuple[float, float, str]]]:
     return {int(b): [(float(r['lo_um']), float(r['hi_um']), r['label'])
                      for r in data_rows('reference_classes.csv') if int(r['bearing']) == int(b)]
             for b in (1, 2, 3, 4)}
 
 
-def section_clearances():
+def section_clearances() -> dict[int, tuple[float, ...]]:
     return {int(r['bearing']): tuple(float(v) for v in r['clearances_um'].split())
             for r in data_rows('section_clearances.csv')}
 
 
-def claim_texts():
+def claim_texts() -> dict[str, tuple[str, str]]:
     return {r['id']: (r['figures'], r['claim']) for r in data_rows('claims.csv')}
 
 
-def paper_fit_reference():
+def paper_fit_reference() -> dict[tuple[str, int, float], str]:
     """{(run, bearing, gamma0_um): class} of the reconstruction's fine reference runs."""
     return {(r['run'], int(r['bearing']), float(r['gamma0_um'])): r['class']
             for r in data_rows('paper_fit_reference.csv')}
 
 
-def model_overrides(model):
+def model_overrides(model: str) -> dict:
     """Dotted overrides that turn the default set into ``model`` (for scenarios other than S2)."""
     if model == 'default':
         return {}
     return dict(load_scenarios()[0][SCENARIO[model]]['set'])
 
 
-def intermittency_path(data, model, b):
+def intermittency_path(data: str | os.PathLike, model: str, b: int) -> Path:
     return Path(data) / f'intermittency_{model}_b{b}.csv.gz'
 
 
-def write_intermittency(path, series):
+def write_intermittency(path: str | os.PathLike, series: Mapping[float, np.ndarray]) -> None:
     """Tidy CSV: clearance_um, index, x_I_um, y_I_um (0.1 nm rounding, as the sweep tables)."""
     rows = [{'clearance_um': c, 'index': i, 'x_I_um': round(p[0] * UM, 4),
              'y_I_um': round(p[1] * UM, 4)}
@@ -87,7 +91,7 @@ def write_intermittency(path, series):
         w.writerows(rows)
 
 
-def read_intermittency(path):
+def read_intermittency(path: str | os.PathLike) -> dict[float, np.ndarray]:
     """{clearance µm: (n, 2) returns in m} of a table written by write_intermittency."""
     path = Path(path)
     if not path.exists():
@@ -113,7 +117,7 @@ class Carried:
     disagreements: list
 
 
-def previous_report(path):
+def previous_report(path: str | os.PathLike) -> dict:
     """What --from-data carries from an existing REPORT.md: {(figures, model): cell},
     the disagreement lines per figures label, the S1 known-answer rows, the provenance
     (a report that was itself re-derived gives what it carried: re-running is idempotent)."""
@@ -150,7 +154,7 @@ def _git(args, cwd):
         return ''
 
 
-def head_commit():
+def head_commit() -> str:
     """Short HEAD of the repository the package is run from, the hash of the C kernel's
     sources and how many model or config files differ from HEAD (what computes rows now)."""
     tree = str(resources.files('dualrotor_ros'))    # the package's tree, whatever the cwd
@@ -168,7 +172,7 @@ PROVENANCE = 'provenance.csv'
 PROVENANCE_COLUMNS = ('utc', 'commit', 'sweep', 'rows_added')
 
 
-def log_rows(data, added, commit):
+def log_rows(data: str | os.PathLike, added: Mapping[str, int], commit: str) -> None:
     """Append {sweep name: rows added} of one sweep pass to data/provenance.csv, with the
     commit that computed them (``head_commit`` when the pass started)."""
     path = Path(data) / PROVENANCE
@@ -181,7 +185,7 @@ def log_rows(data, added, commit):
         w.writerows([(stamp, commit, name, n) for name, n in added.items() if n])
 
 
-def row_commits(data):
+def row_commits(data: str | os.PathLike) -> dict[str, list[tuple[str, int]]]:
     """{sweep name: [(commit, rows)]} of data/provenance.csv ({} without the file)."""
     path = Path(data) / PROVENANCE
     if not path.exists():
@@ -193,7 +197,7 @@ def row_commits(data):
     return out
 
 
-def data_commit(files):
+def data_commit(files: Iterable[str | os.PathLike]) -> tuple[str, str]:
     """(short commit, subject) of the last commit that changed any of the files."""
     files = [Path(f).resolve() for f in files if Path(f).exists()]
     if not files:

@@ -1,6 +1,12 @@
 """One function per figure (Figs 4-18, Campbell): each draws from its runs or sweep rows and
 returns its file names with the values the claims need.
 """
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator, NullFormatter, ScalarFormatter
@@ -20,6 +26,9 @@ from .data import model_overrides, s1_expected
 from .runs import nonrepeat_ratio, vc_orders
 from .settings import DPI, FIG_NAMES, ORBIT_FIGS, RPM, S2_BEARINGS, SCENARIO, UM
 
+if TYPE_CHECKING:
+    from dualrotor_ros.analysis.chaos import Intermittency
+
 
 def _figure(size=(7.5, 5.0)):
     return Figure(figsize=size, layout='constrained')
@@ -30,7 +39,8 @@ def _save(fig, path):
     return path.name
 
 
-def figs_4_5(model, out, s1):
+def figs_4_5(model: str, out: Path,
+             s1: tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]]) -> dict:
     t_long, q_long, kp_long = s1
     params = load_parameters('S1', model_overrides(model))
     sel = t_long < 15.0 + 1e-9          # the paper-like 6 s window, t = 9-15 s
@@ -125,7 +135,8 @@ def figs_4_5(model, out, s1):
             'vc_lines': vc_lines, 'duration_s': float(t_long[-1] - t_long[0])}
 
 
-def fig_6(model, out, settings, run):
+def fig_6(model: str, out: Path, settings: Mapping,
+          run: tuple[np.ndarray, np.ndarray, float]) -> dict:
     q, w, duration = run
     fs = 5000.0
     t = np.arange(len(q)) / fs
@@ -172,7 +183,8 @@ def _nearest(values, target):
     return min(values, key=lambda v: abs(v - target))
 
 
-def branch_attractors(rows, point_rows):
+def branch_attractors(rows: Sequence[dict], point_rows: Sequence[dict]
+                      ) -> dict[str, dict[float, tuple[str, np.ndarray]]]:
     """{start: {clearance µm: (kind, returns (n, 4) m)}} for coexistence checks."""
     pts = {}
     for p in point_rows:
@@ -187,7 +199,10 @@ def branch_attractors(rows, point_rows):
     return out
 
 
-def bifurcation_figures(model, out, rows_by_b, points_by_b, coexist_by_b, sections):
+def bifurcation_figures(model: str, out: Path, rows_by_b: Mapping[int, Sequence[dict]],
+                        points_by_b: Mapping[int, Sequence[dict]],
+                        coexist_by_b: Mapping[int, Mapping[float, list]],
+                        sections: Mapping) -> list[str]:
     files = []
     for b in S2_BEARINGS[model]:
         bif, pmap = FIG_NAMES[b]
@@ -240,7 +255,8 @@ def bifurcation_figures(model, out, rows_by_b, points_by_b, coexist_by_b, sectio
     return files
 
 
-def intermittency_figure(model, b, out, series, res):
+def intermittency_figure(model: str, b: int, out: Path, series: Mapping[float, np.ndarray],
+                         res: Intermittency | str) -> str:
     """Repeat error over the base period (laminar / burst), first-return maps, mean laminar
     length against the distance from the onset (log-log, with the fit and the type-I slope)
     and the laminar fraction."""
@@ -319,7 +335,7 @@ def intermittency_figure(model, b, out, series, res):
 
 
 # -- Campbell ---------------------------------------------------------------------------------
-def campbell(model, out):
+def campbell(model: str, out: Path) -> dict:
     params = load_parameters(SCENARIO[model])
     lin = linearise(params)
     crit = {e: lin.critical_speeds(e) / RPM for e in ('inner', 'outer')}

@@ -6,12 +6,22 @@ of both passes merged (a second-pass row replaces the first-pass row of the same
 * branch: continuation with lambda after ``branch_teq`` T_eq at each value, on the bearings
   of ``long_branches``, so a coexisting pair can have two firm members.
 """
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ..evidence import branch_confidence, group, still_settling
 from ..sweep import read_rows, row_key
 from .runs import branch_specs, settle_specs
 from .settings import S2_BEARINGS, UM
+
+if TYPE_CHECKING:
+    from pathlib import Path
+
+    from ..sweep import SweepSpec
 
 
 def _returns(point_rows):
@@ -23,7 +33,7 @@ def _returns(point_rows):
     return {k: np.asarray(v) / UM for k, v in pts.items()}
 
 
-def unsettled(rows, point_rows, ratio):
+def unsettled(rows: Sequence[dict], point_rows: Sequence[dict], ratio: float) -> list[float]:
     """Clearances (SI) of static starts still converging: not periodic, not firm chaos, and
     the base-difference rms of window B falling (``still_settling``)."""
     late = _returns([p for p in point_rows if p['direction'] == 'static'])
@@ -39,7 +49,8 @@ def unsettled(rows, point_rows, ratio):
     return out
 
 
-def second_specs(model, settings, first):
+def second_specs(model: str, settings: Mapping,
+                 first: Mapping[int, tuple[Path, Path]]) -> list[SweepSpec]:
     """The second-pass specs of a model from its first-pass tables {bearing: (csv, pts)}."""
     todo = {}
     for b in S2_BEARINGS[model]:
@@ -48,7 +59,9 @@ def second_specs(model, settings, first):
     return settle_specs(model, settings, todo) + branch_specs(model, settings)
 
 
-def merge(rows, point_rows, extra):
+def merge(rows: Sequence[dict], point_rows: Sequence[dict],
+          extra: Iterable[tuple[str, Sequence[dict], Sequence[dict]]]
+          ) -> tuple[list[dict], list[dict]]:
     """Rows and point rows with those of each (source, rows, point rows) of ``extra`` in place
     of the rows of the same key; a replaced row carries its ``source``."""
     rows, point_rows = list(rows), list(point_rows)
@@ -60,7 +73,8 @@ def merge(rows, point_rows, extra):
     return rows, point_rows
 
 
-def firm_pairs(rows, point_rows, coexist):
+def firm_pairs(rows: Sequence[dict], point_rows: Sequence[dict],
+               coexist: Mapping[float, list[list[str]]]) -> list[float]:
     """Values of ``coexist`` ({value µm: [groups of start names]}) where two or more groups have
     a firm member: a static start by its verdict class, a continuation run of the long branch
     pass by ``evidence.branch_confidence``."""

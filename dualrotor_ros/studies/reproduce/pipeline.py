@@ -1,15 +1,18 @@
 """The reproduction end to end (``reproduce``) and its command line (``main``)."""
+from __future__ import annotations
+
 import argparse
 import os
 import sys
 import time
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from dualrotor_ros.contract.units import M_PER_UM
+from dualrotor_ros.contract.units import M_PER_UM, S_PER_MIN
 
 from ..evidence import coexisting
-from ..sweep import (completeness, plot_bifurcation, plot_map, plot_resonance, read_rows,
-                     run_sweeps, sweep_paths)
+from ..sweep import (SweepSpec, completeness, plot_bifurcation, plot_map, plot_resonance,
+                     read_rows, run_sweeps, sweep_paths)
 from .claims import (agreement, claim_a, claim_b, claim_c, claim_d, claim_e17, claim_e18, claim_f,
                      claim_routes, disagreements, intermittency_onset, intermittency_part,
                      intermittency_result, static_rows)
@@ -27,7 +30,7 @@ from .settings import (FIG_NAMES, FULL, INTERMITTENCY_MODELS, MODELS, ORBIT_FIGS
                        S2_BEARINGS, S3_MODELS, SCENARIO)
 
 
-def main_specs(settings):
+def main_specs(settings: Mapping) -> tuple[list[SweepSpec], SweepSpec | None]:
     """The sweeps of a reproduction: S2 per model and bearing, S3 per model, the map."""
     specs = [s for m in MODELS for s in s2_specs(m, settings)]
     specs += [s for m in S3_MODELS for s in s3_specs(m, settings)]
@@ -35,7 +38,8 @@ def main_specs(settings):
     return specs + ([mspec] if mspec else []), mspec
 
 
-def sweep_pass(specs, data, jobs, progress=True):
+def sweep_pass(specs: Sequence[SweepSpec], data: str | os.PathLike, jobs: int,
+               progress: bool = True) -> dict[str, tuple[Path, Path, Path]]:
     """run_sweeps, logging the rows each sweep gained and the commit that computed them
     (data/provenance.csv)."""
     before = {n: len(read_rows(p[0])) for n, p in sweep_paths(specs, data).items()}
@@ -45,8 +49,9 @@ def sweep_pass(specs, data, jobs, progress=True):
     return paths
 
 
-def reproduce(out, quick=False, jobs=None, progress=True, reuse_only=False, from_data=False,
-              record_intermittency=False):
+def reproduce(out: str | os.PathLike, quick: bool = False, jobs: int | None = None,
+              progress: bool = True, reuse_only: bool = False, from_data: bool = False,
+              record_intermittency: bool = False) -> tuple[Path, float]:
     """from_data: no simulation at all; the verdicts of the tables in <out>/data by the
     current rules (the Figs 4-6 cells, the S1 checks and the figures that need runs are
     carried from <out>/REPORT.md). record_intermittency (with from_data): run and store the
@@ -200,7 +205,8 @@ def reproduce(out, quick=False, jobs=None, progress=True, reuse_only=False, from
                      f'from the returns, the contraction test and the 0-1 test). Counts: '
                      + ', '.join(f'{k} {v}' for k, v in kinds.items() if v)
                      + f'; firm {n_firm} of {len(rows)} (one window and no λ per point), so '
-                     f'the map illustrates and decides no verdict. Compute: {n_run / 60:.1f} '
+                     f'the map illustrates and decides no verdict. Compute: '
+                     f'{n_run / S_PER_MIN:.1f} '
                      f'core-min; run inside the sweep pool ({jobs} workers).')}
     results['data_commits'] = row_commits(data)
     results['disagreements'] = disagreements(results)
@@ -243,7 +249,7 @@ def reproduce(out, quick=False, jobs=None, progress=True, reuse_only=False, from
     return out / 'REPORT.md', total
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(
         prog='dualrotor reproduce',
         description="Regenerate the paper's figures (default, paper_fit and realistic models), "
@@ -284,5 +290,5 @@ def main(argv=None):
     except (OSError, RuntimeError) as exc:
         print(f'dualrotor reproduce: {exc}', file=sys.stderr)
         return 1
-    print(f'wrote {report} in {total / 60:.1f} min')
+    print(f'wrote {report} in {total / S_PER_MIN:.1f} min')
     return 0

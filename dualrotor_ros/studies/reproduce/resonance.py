@@ -1,5 +1,9 @@
 """The resonance sweeps' reading for Figs 17-18: the jumps of each sweep (with or without
 hysteresis against the opposite sweep) and the speeds of the resonance peaks."""
+from __future__ import annotations
+
+from collections.abc import Sequence
+
 import numpy as np
 
 from ..sweep import jumps, split_curves
@@ -33,7 +37,7 @@ def _chains(js):
     return chains
 
 
-def jump_table(rows, excitation):
+def jump_table(rows: Sequence[dict], excitation: str) -> dict[tuple[float, str], dict]:
     """{(beta, direction): {'chains': [(speeds, amps, hysteretic)], 'jumps': text, 'peak': ...}}"""
     amp = 'amplitude_xI_um' if excitation == 'inner' else 'amplitude_xII_um'
     out = {}
@@ -58,7 +62,7 @@ def jump_table(rows, excitation):
     return out
 
 
-def resonance_peaks(rows, excitation, beta=0.0):
+def resonance_peaks(rows: Sequence[dict], excitation: str, beta: float = 0.0) -> list[float]:
     """Speeds (r/min) of the two largest local maxima of the beta up-sweep."""
     amp = 'amplitude_xI_um' if excitation == 'inner' else 'amplitude_xII_um'
     rs = split_curves(rows).get((beta, 'up'), [])

@@ -1,8 +1,12 @@
 """The runs behind the figures: S1 and run-up tasks, the sweep specs of S2/S3 and the map,
 Poincaré sections and intermittency series. Tasks are module-level functions (the pool spawns).
 """
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
+from typing import TYPE_CHECKING, Any
 from multiprocessing import get_context
 
 import numpy as np
@@ -15,8 +19,15 @@ from ..sweep import point_params, refined_grid, spec_from_named
 from .data import intermittency_path, model_overrides, read_intermittency, write_intermittency
 from .settings import INTERMITTENCY_MODELS, RPM, S2_BEARINGS, SCENARIO, UM
 
+if TYPE_CHECKING:
+    import os
 
-def pool_map(fn, items, jobs):
+    from dualrotor_ros.model.parameters import ModelParameters
+
+    from ..sweep import SweepSpec
+
+
+def pool_map(fn: Callable[[Any], Any], items: Sequence, jobs: int) -> list:
     if jobs <= 1 or len(items) <= 1:
         return [fn(i) for i in items]
     with ProcessPoolExecutor(max_workers=min(jobs, len(items)),
@@ -24,7 +35,7 @@ def pool_map(fn, items, jobs):
         return list(pool.map(fn, items))
 
 
-def vc_orders(params, speed_ratio=1.2):
+def vc_orders(params: ModelParameters, speed_ratio: float = 1.2) -> dict[str, float]:
     """VC orders (multiples of the inner-rotor speed) with the outer rotor at ``speed_ratio``
     times it (the paper's 1.2): bearings 1/2, 3, 4."""
     vc = {b: bearing_frequencies(params, b, RAD_PER_TURN, RAD_PER_TURN * speed_ratio).vc_hz
@@ -33,7 +44,7 @@ def vc_orders(params, speed_ratio=1.2):
 
 
 # -- Figs 4-5: S1 low-speed varying compliance ----------------------------------------------
-def s1_run(task):
+def s1_run(task: tuple[str, float]) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
     """S1 from rest to t_end: (t, q (n, 14) from t_discard, keyphasors), sampled at fs."""
     model, t_end = task
     dt, fs, t_discard = 1e-5, 1000.0, 9.0
@@ -53,7 +64,8 @@ def s1_run(task):
     return t, q, tuple(np.asarray(k) for k in kp)
 
 
-def nonrepeat_ratio(t, x, y, kp_inner, turns=5):
+def nonrepeat_ratio(t: np.ndarray, x: np.ndarray, y: np.ndarray, kp_inner: np.ndarray,
+                    turns: int = 5) -> tuple[float, np.ndarray]:
     """RMS change of (x, y) over one T_eq (= turns inner turns) at the rotor-I keyphasor,
     over twice the RMS radius of the orbit: 0 for a T_eq-periodic response."""
     kp = np.asarray(kp_inner, float)
@@ -65,7 +77,7 @@ def nonrepeat_ratio(t, x, y, kp_inner, turns=5):
 
 
 # -- Fig 6: waterfall from a run-up ---------------------------------------------------------
-def runup(task):
+def runup(task: tuple[str, float]) -> tuple[np.ndarray, np.ndarray, float]:
     model, accel = task
     fs = 5000.0
     params = load_parameters('S2', {**model_overrides(model), 'simulation.dt': 1e-5,
@@ -85,14 +97,14 @@ def runup(task):
 
 
 # -- Figs 7-16: bifurcation against clearance -----------------------------------------------
-def s2_values(b, settings):
+def s2_values(b: int, settings: Mapping) -> np.ndarray:
     """Clearances (m) of bearing b's grid."""
     start, stop, step, fine, windows = settings['grids_um'][b]
     return refined_grid(start / UM, stop / UM, step / UM, (fine or step) / UM,
                         [(lo / UM, hi / UM) for lo, hi in windows])
 
 
-def s2_specs(model, settings):
+def s2_specs(model: str, settings: Mapping) -> list[SweepSpec]:
     specs = []
     for b in S2_BEARINGS[model]:
         named = spec_from_named(f'S2-b{b}', SCENARIO[model], dt=settings['dt'],
@@ -107,7 +119,8 @@ def s2_specs(model, settings):
     return specs
 
 
-def settle_specs(model, settings, unsettled):
+def settle_specs(model: str, settings: Mapping,
+                 unsettled: Mapping[int, Sequence[float]]) -> list[SweepSpec]:
     """Static starts again with ``settle_teq`` T_eq dropped, at the clearances (SI) per bearing
     whose first-pass returns were still settling ({bearing: values})."""
     specs = []
@@ -120,7 +133,7 @@ def settle_specs(model, settings, unsettled):
     return specs
 
 
-def branch_specs(model, settings):
+def branch_specs(model: str, settings: Mapping) -> list[SweepSpec]:
     """Continuation up and down the whole grid with ``branch_teq`` T_eq dropped at each value
     and lambda over ``branch_points`` returns, on the bearings of settings['long_branches']:
     long enough that a continuation member of a coexisting pair can be firm."""
@@ -134,7 +147,7 @@ def branch_specs(model, settings):
     return specs
 
 
-def s3_specs(model, settings):
+def s3_specs(model: str, settings: Mapping) -> list[SweepSpec]:
     specs = []
     for excitation, name in (('inner', 'S3-I'), ('outer', 'S3-O')):
         named = spec_from_named(name, dt=settings['dt'])
@@ -151,7 +164,7 @@ def s3_specs(model, settings):
     return specs
 
 
-def map_spec(settings):
+def map_spec(settings: Mapping) -> SweepSpec:
     spec = spec_from_named(settings['map'], dt=settings['dt'],
                            transient_teq=settings['map_transient_teq'],
                            points=settings['map_points'], check_transient=False)
@@ -163,12 +176,12 @@ def map_spec(settings):
     return replace(spec, name=f'map_{spec.scenario}_{spec.parameter.split(".")[0]}')
 
 
-def map_title(spec):
+def map_title(spec: SweepSpec) -> str:
     return (f'Motion class ({spec.scenario}), {spec.parameter.split(".")[0].replace("_", " ")}'
             ' clearance × inner-rotor speed\neach point from its own static equilibrium')
 
 
-def section_run(task):
+def section_run(task: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """From the static equilibrium: drop 2 x transient, then record every rotor-I turn for
     n_teq equivalent periods. Returns (returns at every keyphasor (n, 4) m, returns at T_eq
     (m, 4), orbit over the last 5 T_eq (k, 4) m), columns x_I, y_I, x_II, y_II."""
@@ -192,7 +205,7 @@ def section_run(task):
 
 
 # -- intermittency (bearings 3/4) ------------------------------------------------------------
-def intermittency_run(task):
+def intermittency_run(task: tuple) -> np.ndarray:
     """(x_I, y_I) returns every T_eq (n, 2) m over n returns after the transient, from the
     static equilibrium."""
     scenario, parameter, value, dt, transient, n = task
@@ -209,7 +222,8 @@ def intermittency_run(task):
     return out
 
 
-def intermittency_series(settings, data, jobs, run=True):
+def intermittency_series(settings: Mapping, data: str | os.PathLike, jobs: int,
+                         run: bool = True) -> dict[tuple[str, int], dict[float, np.ndarray]]:
     """{(model, bearing): {clearance µm: (n, 2) m}}: run and store the series (run=True), or
     read what data/ holds."""
     keys = [(m, b) for m in INTERMITTENCY_MODELS for b in (3, 4)]
