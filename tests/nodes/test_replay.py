@@ -97,9 +97,11 @@ def assert_on_schedule(errors_ms):
 
 
 def timing_errors_ms(received, expected, rate=1.0):
-    """Receive time minus scheduled time (bag time / rate), relative to the median offset."""
+    """Publish time minus scheduled time (bag time / rate), relative to the median offset. The
+    publish time is the replay's own DDS source timestamp: what replay schedules, without the
+    receiving executor's delays, which on a loaded host are the subscriber's, not replay's."""
     scheduled = {(e[0], e[1]): e[2] for e in expected}
-    offsets = [(r[2] - scheduled[(r[0], r[1])] / rate) for r in received]
+    offsets = [(r[3] - scheduled[(r[0], r[1])] / rate) for r in received]
     median = statistics.median(offsets)
     return [(o - median) / 1e6 for o in offsets]
 
@@ -111,7 +113,8 @@ def test_replay_same_messages_order_and_timing_with_clock(tmp_path):
     errors = timing_errors_ms(got['received'], expected)
     assert_on_schedule(errors)
     # inter-message intervals (10 ms in the bag) reproduced within a few ms
-    intervals = [(b[2] - a[2]) / 1e6 for a, b in zip(got['received'], got['received'][1:])]
+    published = sorted(r[3] for r in got['received'])
+    intervals = [(b - a) / 1e6 for a, b in zip(published, published[1:])]
     assert abs(statistics.mean(intervals) - 10.0) < 0.5
     # /clock: bag time, monotonic, ~100 Hz over the 2 s; a use_sim_time node follows it
     clocks = got['clock']
@@ -133,7 +136,8 @@ def test_replay_rate_and_start_offset(tmp_path):
     assert_same_messages(got['received'], expected)
     errors = timing_errors_ms(got['received'], expected, rate=2.0)
     assert_on_schedule(errors)
-    span_s = (got['received'][-1][2] - got['received'][0][2]) / 1e9
+    published = sorted(r[3] for r in got['received'])
+    span_s = (published[-1] - published[0]) / 1e9
     assert abs(span_s - 0.995 / 2) < 0.03
 
 
@@ -174,7 +178,7 @@ def test_replay_loop_plays_the_bag_again_until_stopped(tmp_path):
     assert_same_messages(second, expected_messages())
     # the second pass starts right after the first one's last message (1.99 s into the bag);
     # 0.2 s: two of the worst single deliveries assert_on_schedule allows
-    gap_s = (second[0][2] - first[0][2]) / 1e9
+    gap_s = (min(r[3] for r in second) - min(r[3] for r in first)) / 1e9
     assert abs(gap_s - 1.99) < 0.2, gap_s
 
 

@@ -75,9 +75,16 @@ def test_ctrl_c_while_importing_is_quiet(command):
     # 0.1 s after the start the script is still importing rclpy/numpy (0.3-2 s); without the
     # launch guard this printed a KeyboardInterrupt traceback from an import. On a fast, warm
     # machine a node may already be up by then (it logs): then it must stop cleanly instead.
+    # The child starts with SIGINT blocked, as test_node_shutdown's do: on a loaded host 0.1 s
+    # can fall in CPython's own start-up, before any project code, where no script can be
+    # quiet; the signal then waits until the guard unblocks it and meets the guard.
     args = {'ramp': ['--to-rpm', '100'], 'fault': ['show']}.get(command, [])
-    proc = subprocess.Popen([script(command), *args], env=ros_env(DOMAIN), cwd=REPO,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        proc = subprocess.Popen([script(command), *args], env=ros_env(DOMAIN), cwd=REPO,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    finally:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     time.sleep(0.1)
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=60)
