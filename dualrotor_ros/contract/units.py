@@ -21,6 +21,7 @@ S_PER_NS = 1e-9                          # seconds in one ns: ns * S_PER_NS -> s
 NM_PER_M = 1e9                           # nm in one metre: m * NM_PER_M -> nm
 MS_PER_S = 1e3                           # ms in one second: s * MS_PER_S -> ms
 S_PER_MIN = 60.0                         # seconds in one minute: s / S_PER_MIN -> min
+S_PER_H = 3600.0                         # seconds in one hour: s / S_PER_H -> h
 
 
 def rpm_to_rad_s(rpm: float | np.ndarray) -> float | np.ndarray:

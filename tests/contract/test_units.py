@@ -36,6 +36,8 @@ def test_turn_and_time_conversions():
     # 1 min = 60 s: 5400 s is an hour and a half
     assert units.S_PER_MIN == 60.0
     assert 5400.0 / units.S_PER_MIN == 90.0
+    # 1 h = 60 min: 5400 s is 1.5 h
+    assert units.S_PER_H == 60 * units.S_PER_MIN and 5400.0 / units.S_PER_H == 1.5
     assert 250_000 * units.S_PER_NS * units.MS_PER_S == pytest.approx(0.25, rel=1e-15)
     # 1 µm = 1000 nm
     assert units.NM_PER_M == pytest.approx(1000.0 * units.UM_PER_M, rel=1e-15)

@@ -27,6 +27,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from dualrotor_ros.contract.units import S_PER_H
 
 from .index import _same_run, append_row, read_index, write_index
 from .runs import bag_digest, check_run, fault_changes, run_one, run_overrides
@@ -151,10 +152,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     cores = s['workers'] if isinstance(s['workers'], int) else None
     rate = ''
     if s['done_now'] and s['cpu_s'] > 0:
-        rate = (f"; {s['done_now'] / (s['cpu_s'] / 3600):.0f} runs and "
-                f"{s['sim_s'] / (s['cpu_s'] / 3600):.0f} sim-s per CPU-hour of the runs")
+        rate = (f"; {s['done_now'] / (s['cpu_s'] / S_PER_H):.0f} runs and "
+                f"{s['sim_s'] / (s['cpu_s'] / S_PER_H):.0f} sim-s per CPU-hour of the runs")
         if cores:
-            rate += (f", {s['done_now'] / (s['wall_s'] * cores / 3600):.0f} runs per core-hour "
+            rate += (f", {s['done_now'] / (s['wall_s'] * cores / S_PER_H):.0f} runs per core-hour "
                      f'on {cores} workers')
     print(f"{s['index']}: {s['runs']} runs ({s['skipped']} already done, {s['done_now']} now "
           f"in {s['wall_s']:.1f} s, {s['failed']} failed){rate}")
