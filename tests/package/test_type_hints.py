@@ -7,6 +7,8 @@ functions nested in functions and members of _private classes are implementation
 import ast
 import os
 
+from support.package_files import modules
+
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 PACKAGE = os.path.join(ROOT, 'dualrotor_ros')
 # Folders (and modules) whose public functions are annotated; add yours when it is done.
@@ -63,15 +65,7 @@ def unannotated(source):
 
 
 def _covered_modules():
-    for entry in COVERED:
-        path = os.path.join(PACKAGE, entry)
-        if path.endswith('.py'):
-            yield entry
-            continue
-        for folder, _, files in os.walk(path):
-            for name in sorted(files):
-                if name.endswith('.py'):
-                    yield os.path.relpath(os.path.join(folder, name), PACKAGE)
+    return modules(COVERED)
 
 
 def test_the_check_finds_what_is_missing():

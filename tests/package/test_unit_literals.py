@@ -14,6 +14,8 @@ conversion and pass.
 import ast
 import os
 
+from support.package_files import modules
+
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 PACKAGE = os.path.join(ROOT, 'dualrotor_ros')
 UNITS = os.path.join('contract', 'units.py')
@@ -66,15 +68,7 @@ def conversions(source):
 
 
 def _covered_modules():
-    for entry in COVERED:
-        path = os.path.join(PACKAGE, entry)
-        if path.endswith('.py'):
-            yield entry
-            continue
-        for folder, _, files in os.walk(path):
-            for name in sorted(files):
-                if name.endswith('.py'):
-                    yield os.path.relpath(os.path.join(folder, name), PACKAGE)
+    return modules(COVERED)
 
 
 def _findings():
