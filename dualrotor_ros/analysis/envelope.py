@@ -215,6 +215,24 @@ def default_band(fs: float, markers_hz: Iterable[float] = ()) -> tuple[float, fl
     return lo, hi
 
 
+def band_pass(x: ArrayLike, fs: float, band_hz: tuple[float, float],
+              what: str = 'band') -> np.ndarray:
+    """x (mean removed) through a 4th-order Butterworth band-pass, zero phase."""
+    x = np.asarray(x, dtype=float)
+    lo, hi = (float(b) for b in band_hz)
+    if not 0 < lo < hi < fs / 2:
+        raise AnalysisError(f'{what} {lo:g}-{hi:g} Hz must satisfy 0 < low < high < '
+                            f'fs/2 = {fs / 2:g} Hz')
+    sos = sps.butter(4, (lo, hi), btype='bandpass', fs=fs, output='sos')
+    return sps.sosfiltfilt(sos, x - np.mean(x))
+
+
+def envelope(x: ArrayLike, fs: float, band_hz: tuple[float, float],
+             what: str = 'band') -> np.ndarray:
+    """The demodulation: ``band_pass``, then the magnitude of the analytic signal."""
+    return np.abs(sps.hilbert(band_pass(x, fs, band_hz, what)))
+
+
 def envelope_spectrum(x: ArrayLike, fs: float, band_hz: tuple[float, float] | None = None,
                       resolution_hz: float | None = None, channel: str = '', unit: str = 'm/s^2',
                       markers: Iterable[Marker] = (),
@@ -234,11 +252,7 @@ def envelope_spectrum(x: ArrayLike, fs: float, band_hz: tuple[float, float] | No
     if band_hz is None:
         band_hz = default_band(fs, [m.freq_hz for m in markers])
     lo, hi = (float(b) for b in band_hz)
-    if not (0 < lo < hi < fs / 2):
-        raise AnalysisError(f'envelope band {lo:g}-{hi:g} Hz must satisfy 0 < low < high < '
-                            f'fs/2 = {fs / 2:g} Hz')
-    sos = sps.butter(4, (lo, hi), btype='bandpass', fs=fs, output='sos')
-    env = np.abs(sps.hilbert(sps.sosfiltfilt(sos, x - np.mean(x))))
+    env = envelope(x, fs, (lo, hi), what='envelope band')
     n = len(env)
     nperseg = n if resolution_hz is None else int(round(fs / float(resolution_hz)))
     if not 8 <= nperseg <= n:

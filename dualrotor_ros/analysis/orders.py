@@ -4,8 +4,8 @@ A line fixed to the shaft (1X, 2X) or to a bearing's kinematics (BPFI = a consta
 shaft speed) keeps its order when the speed changes, so on a ramp it stays one line of an order
 spectrum where a frequency spectrum smears it over the speed range. The shaft angle comes from
 the once-per-turn keyphasor instants (computed order tracking: the angle is 2 pi k at the k-th
-pulse, a cubic spline between). ``envelope`` is the demodulation of ``envelope.py`` as a
-time signal, so an envelope can be order-resampled too.
+pulse, a cubic spline between). ``envelope.envelope`` gives the demodulated time signal, so an
+envelope can be order-resampled too.
 """
 from __future__ import annotations
 
@@ -14,7 +14,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
-import scipy.signal as sps
 from scipy.interpolate import CubicSpline
 
 from .errors import AnalysisError
@@ -29,23 +28,6 @@ def shaft_angle(t: ArrayLike, keyphasor_s: ArrayLike) -> np.ndarray:
         raise AnalysisError(f'a shaft angle needs at least 4 increasing keyphasor instants; '
                             f'got {np.size(kp)}')
     return CubicSpline(kp, RAD_PER_TURN * np.arange(len(kp)))(np.asarray(t, dtype=float))
-
-
-def band_pass(x: ArrayLike, fs: float, band_hz: tuple[float, float]) -> np.ndarray:
-    """x (mean removed) through a 4th-order Butterworth band-pass, zero phase."""
-    x = np.asarray(x, dtype=float)
-    lo, hi = (float(b) for b in band_hz)
-    if not 0 < lo < hi < fs / 2:
-        raise AnalysisError(f'band {lo:g}-{hi:g} Hz must satisfy 0 < low < high < '
-                            f'fs/2 = {fs / 2:g} Hz')
-    sos = sps.butter(4, (lo, hi), btype='bandpass', fs=fs, output='sos')
-    return sps.sosfiltfilt(sos, x - np.mean(x))
-
-
-def envelope(x: ArrayLike, fs: float, band_hz: tuple[float, float]) -> np.ndarray:
-    """Envelope of x: ``band_pass``, then the magnitude of the analytic signal (the
-    demodulation ``envelope.envelope_spectrum`` uses)."""
-    return np.abs(sps.hilbert(band_pass(x, fs, band_hz)))
 
 
 @dataclass

@@ -77,7 +77,8 @@ def _kurtosis(x):
 def features(bag: str | os.PathLike, settle_s: float = 0.5) -> tuple[list[str], np.ndarray]:
     """(names, values) of one bag (see the module docstring)."""
     from dualrotor_ros.analysis.envelope import recording_speeds
-    from dualrotor_ros.analysis.orders import band_pass, envelope, order_spectrum, shaft_angle
+    from dualrotor_ros.analysis.envelope import band_pass, envelope
+    from dualrotor_ros.analysis.orders import order_spectrum, shaft_angle
     from dualrotor_ros.analysis.recording import load_recording
     rec = load_recording(bag)
     rec = rec.window(rec.t_start + settle_s, None)

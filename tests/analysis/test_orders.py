@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from dualrotor_ros.analysis.errors import AnalysisError
-from dualrotor_ros.analysis.orders import envelope, order_spectrum, shaft_angle
+from dualrotor_ros.analysis.envelope import envelope
+from dualrotor_ros.analysis.orders import order_spectrum, shaft_angle
 
 FS = 10_000.0
 F0, RAMP = 100.0, 20.0          # shaft at 100 rev/s rising 20 rev/s per s: 20 % over 1 s
