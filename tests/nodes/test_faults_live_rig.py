@@ -3,7 +3,6 @@ recorder, make a spall on bearing 1 with `fault set`, record, and `dualrotor ana
 envelope line at bearing 1's BPF_i (8 * 0.6 * 100/60 = 8.0 Hz from the geometry) next to the
 recorded ground truth, whose change time (read back by rosbags) lies inside the recording."""
 import json
-import signal
 import subprocess
 from pathlib import Path
 
@@ -14,7 +13,7 @@ from rosbags.typesys import Stores, get_typestore
 from support.bagtools import REPO, ros_env, script
 from dualrotor_ros.contract import topics as T
 from dualrotor_ros.model.faults import parse_fault_text
-from support.rig import STARTUP_TIMEOUT_S, ClockWatch, RigProcess
+from support.recorder import live_recording
 
 pytestmark = pytest.mark.slow    # a rig start or tens of simulated seconds
 
@@ -39,16 +38,8 @@ def read_truth_and_start(bag):
 
 def test_fault_set_on_the_live_rig_is_recorded_and_found_by_analyze(tmp_path):
     bag = tmp_path / 'live'
-    recorder = RigProcess(DOMAIN, f'output_dir:={bag}', command='recorder')
-    rig = clock = None
-    try:
-        clock = ClockWatch(DOMAIN)
-        clock.wait(lambda: 'recording to' in recorder.output(), 60.0, 'the recorder', recorder)
-        rig = RigProcess(DOMAIN, 'scenario:=S1')
-        clock.wait(lambda: f'recording /{T.DISPLACEMENT} ' in recorder.output()
-                   and f'recording /{T.FAULTS} ' in recorder.output()
-                   and clock.latest_s is not None, STARTUP_TIMEOUT_S,
-                   'the recorder to subscribe to the rig', recorder, rig)
+    with live_recording(bag, DOMAIN, 'scenario:=S1', topics=(T.DISPLACEMENT, T.FAULTS)) as live:
+        clock, recorder, rig = live.clock, live.recorder, live.rig
         clock.wait(lambda: clock.latest_s >= 1.0, 30.0, '1 s of sim time', rig)
         # --timeout 150: a generous margin for a starved host (the rig answers at its next block)
         p = subprocess.run([script('fault'), '--timeout', '150', 'set',
@@ -60,15 +51,6 @@ def test_fault_set_on_the_live_rig_is_recorded_and_found_by_analyze(tmp_path):
         set_at = clock.latest_s
         clock.wait(lambda: clock.latest_s >= set_at + AFTER_S + 0.5, 3 * AFTER_S + 150.0,
                    f'{AFTER_S:g} s of sim time with the spall', recorder, rig)
-        recorder.proc.send_signal(signal.SIGTERM)
-        recorder.proc.wait(timeout=30)
-    finally:
-        if clock is not None:
-            clock.close()
-        rig_code, rig_log = rig.stop() if rig is not None else (None, '')
-        recorder_code, recorder_log = recorder.stop()
-    assert recorder_code == 0 and 'Traceback' not in recorder_log, recorder_log
-    assert rig_code == 0 and 'Traceback' not in rig_log, rig_log
 
     faults, first_s = read_truth_and_start(bag)
     last = faults[-1]

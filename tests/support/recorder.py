@@ -1,7 +1,9 @@
 """The recorder's test fixtures: start one (alone, or with a live rig for some sim seconds) and
 read its bag back with mcap and mcap_ros2, independently of the project's reader."""
+import contextlib
 import signal
 import subprocess
+import types
 
 import numpy as np
 from mcap.reader import make_reader
@@ -33,33 +35,47 @@ def sequences_mcap(path):
 TOPIC = {t: '/' + t for t in T.TYPES if not t.startswith('/')}   # as recorded (no namespace)
 
 
-def record_live(bag, domain_id, seconds, *rig_params):
-    """Recorder, then rig (`-p` rig_params), for `seconds` of sim time after the recorder
-    subscribed to the blocks; SIGTERM to the recorder, SIGINT to the rig. Returns the logs."""
-    recorder = RigProcess(domain_id, f'output_dir:={bag}', command='recorder')
-    rig = clock = None
+@contextlib.contextmanager
+def live_recording(bag, domain_id, *rig_params, topics=(T.DISPLACEMENT,)):
+    """Recorder, then rig (`-p` rig_params); yields (clock, recorder, rig, and the logs once
+    stopped) when the recorder records `topics` of the rig. On a normal exit: SIGTERM to the
+    recorder, SIGINT to the rig, both exit 0 without a traceback and the bag is finished."""
+    live = types.SimpleNamespace(clock=None, recorder=None, rig=None, recorder_log='',
+                                 rig_log='')
+    live.recorder = RigProcess(domain_id, f'output_dir:={bag}', command='recorder')
     try:
-        clock = ClockWatch(domain_id)
-        clock.wait(lambda: 'recording to' in recorder.output(), 60.0, 'the recorder', recorder)
-        rig = RigProcess(domain_id, *rig_params)
-        clock.wait(lambda: f'recording {TOPIC[T.DISPLACEMENT]} ' in recorder.output()
-                   and clock.latest_ns is not None, STARTUP_TIMEOUT_S,
-                   'the recorder to subscribe to the rig', recorder, rig)
+        live.clock = ClockWatch(domain_id)
+        live.clock.wait(lambda: 'recording to' in live.recorder.output(), 60.0, 'the recorder',
+                        live.recorder)
+        live.rig = RigProcess(domain_id, *rig_params)
+        live.clock.wait(lambda: all(f'recording {TOPIC[t]} ' in live.recorder.output()
+                                    for t in topics) and live.clock.latest_ns is not None,
+                        STARTUP_TIMEOUT_S, 'the recorder to subscribe to the rig',
+                        live.recorder, live.rig)
+        yield live
+        live.recorder.proc.send_signal(signal.SIGTERM)
+        live.recorder.proc.wait(timeout=30)
+    finally:
+        if live.clock is not None:
+            live.clock.close()
+        rig_code, live.rig_log = live.rig.stop() if live.rig is not None else (None, '')
+        recorder_code, live.recorder_log = live.recorder.stop()
+    assert recorder_code == 0, live.recorder_log
+    assert 'bag finished' in live.recorder_log and 'Traceback' not in live.recorder_log, \
+        live.recorder_log
+    assert rig_code == 0 and 'Traceback' not in live.rig_log, live.rig_log
+
+
+def record_live(bag, domain_id, seconds, *rig_params):
+    """`live_recording` for `seconds` of sim time after the recorder subscribed to the blocks.
+    Returns the logs."""
+    with live_recording(bag, domain_id, *rig_params) as live:
+        clock = live.clock
         # One block of margin: the subscription was created before this clock reading.
         end_ns = clock.latest_ns + int((seconds + 0.1) * 1e9)
         clock.wait(lambda: clock.latest_ns >= end_ns, 3 * seconds + 30.0,
-                   f'{seconds:g} s of sim time', recorder, rig)
-        recorder.proc.send_signal(signal.SIGTERM)
-        recorder.proc.wait(timeout=30)
-    finally:
-        if clock is not None:
-            clock.close()
-        rig_code, rig_log = rig.stop() if rig is not None else (None, '')
-        recorder_code, recorder_log = recorder.stop()
-    assert recorder_code == 0, recorder_log
-    assert 'bag finished' in recorder_log and 'Traceback' not in recorder_log, recorder_log
-    assert rig_code == 0 and 'Traceback' not in rig_log, rig_log
-    return recorder_log, rig_log
+                   f'{seconds:g} s of sim time', live.recorder, live.rig)
+    return live.recorder_log, live.rig_log
 
 
 # -- readers ---------------------------------------------------------------------------------
