@@ -29,7 +29,6 @@ from typing import TYPE_CHECKING, Any
 import rclpy
 from rcl_interfaces.msg import ParameterType
 from rcl_interfaces.srv import GetParameters, SetParametersAtomically
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -40,8 +39,8 @@ from dualrotor_ros.model import faults as F
 from dualrotor_ros.contract import topics as T
 from dualrotor_ros.contract.units import S_PER_NS
 from dualrotor_ros.tools.fleet import NAMESPACE_HELP, namespaced_argv
-from dualrotor_ros.nodes.lifecycle import (ArgumentError, init_rclpy, install_tool_signals,
-                                           raise_if_stopped)
+from dualrotor_ros.nodes.lifecycle import EXIT_OK, raise_if_stopped, run_tool, usage_error
+from dualrotor_ros.nodes.node_help import plain_arguments
 
 if TYPE_CHECKING:
     from rclpy.client import Client
@@ -71,11 +70,6 @@ def parse_pairs(words: Sequence[str]) -> dict[str, str]:
     return out
 
 
-def one_line(text: object) -> str:
-    """A message on one line (YAML parser messages span several)."""
-    return ' '.join(str(text).split())
-
-
 def check_pairs(pairs: Mapping[str, str]) -> None:
     """Refuse, before any rig is looked for, a value the model's own range check refuses
     (NaN, out of range, not a number) and a dotted name that is no model parameter. Checks
@@ -91,7 +85,7 @@ def check_pairs(pairs: Mapping[str, str]) -> None:
             try:
                 check_value(key, value)
             except ParameterError as exc:
-                raise FaultToolError(one_line(exc)) from None
+                raise FaultToolError(str(exc)) from None   # one line when printed
         elif '.' in key:
             raise FaultToolError(f"unknown parameter '{key}': not a model parameter (see "
                                  "'fault show' or 'ros2 param list /rig')")
@@ -416,7 +410,7 @@ def _check_args(a):
 def main(args: Sequence[str] | None = None) -> int:
     argv = namespaced_argv(args, 'fault')
     parser = build_parser()
-    a = parser.parse_args(rclpy.utilities.remove_ros_args(argv)[1:])
+    a = parser.parse_args(plain_arguments(argv))   # rclpy's would raise on bad ones
     schedule = None
     try:
         if a.command == 'set':
@@ -430,38 +424,23 @@ def main(args: Sequence[str] | None = None) -> int:
         if a.schedule:
             schedule = F.load_schedule(a.schedule)   # file errors before any ROS start-up
     except (FaultToolError, F.ScheduleError) as exc:
-        print(f'fault: error: {one_line(exc)}', file=sys.stderr)
-        return 2
-    # SIGINT/SIGTERM from here on stop the tool at its next spin (no traceback from rclpy).
-    install_tool_signals()
-    node = None
-    try:
-        init_rclpy(argv)
-        node = FaultTool(a.node)
-        if schedule is not None:
-            node.cmd_schedule(a.schedule, a.relative, a.timeout)
-        elif a.command == 'set':
-            node.cmd_set(pairs, a.at, a.timeout)
-        elif a.command == 'clear':
-            node.cmd_clear(a.keys, a.all, a.timeout)
-        else:
-            node.cmd_show(a.timeout)
-        return 0
-    except ArgumentError as exc:
-        print(f'fault: error: {exc}', file=sys.stderr)
-        return 2
-    except FaultToolError as exc:
-        print(f'fault: error: {exc}', file=sys.stderr)
-        return 1
-    except BrokenPipeError:   # `fault show | head`
-        sys.stdout = None
-        return 0
-    except (KeyboardInterrupt, ExternalShutdownException):
-        return 130
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+        return usage_error('fault', exc)
+
+    def command(node: FaultTool) -> int:
+        try:
+            if schedule is not None:
+                node.cmd_schedule(a.schedule, a.relative, a.timeout)
+            elif a.command == 'set':
+                node.cmd_set(pairs, a.at, a.timeout)
+            elif a.command == 'clear':
+                node.cmd_clear(a.keys, a.all, a.timeout)
+            else:
+                node.cmd_show(a.timeout)
+        except BrokenPipeError:   # `fault show | head`
+            sys.stdout = None
+        return EXIT_OK
+
+    return run_tool('fault', argv, lambda: FaultTool(a.node), command, errors=(FaultToolError,))
 
 
 if __name__ == '__main__':

@@ -1,17 +1,17 @@
-"""A quiet Ctrl-C while a node console script is still importing (rclpy, numpy, numba: about
-1 s, more on a loaded machine): exit code 130 and no KeyboardInterrupt traceback.
+"""A quiet Ctrl-C while a node console script is still importing (rclpy, numpy, numba: the
+longest part of its start-up): exit code 130 and no KeyboardInterrupt traceback.
 
 Imported first by each node module (before rclpy). The handler only goes in when the process
 is that console script (so importing a node module in a test changes nothing) and stays until
-something installs its own: run_node's lifecycle; ramp and fault call release() first.
+something installs its own: lifecycle.py's run_node, or run_tool for ramp and fault.
 Nothing is open yet while it can fire, so leaving at once loses nothing.
 
-Before this runs, CPython's own start-up (site, the editable install's finder: 10-300 ms) turns
+Before this runs, CPython's own start-up (site, the editable install's finder) turns
 a SIGINT into a traceback that no project code can catch. A launcher that must be quiet from
 the first instant starts the script with SIGINT and SIGTERM blocked: they stay pending, and this
 module unblocks them once its handler is in (a pending SIGINT then exits quietly, a SIGTERM
 ends the process by its default action). It uses the C module `_signal`: importing `signal`
-(its enums) took up to 0.3 s on a loaded machine, unguarded.
+(its enums) is slow enough to leave a window unguarded.
 """
 import _signal as signal
 import os
@@ -42,13 +42,6 @@ def install() -> bool:
     if hasattr(signal, 'pthread_sigmask'):
         signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
     return installed
-
-
-def release() -> None:
-    """Back to Python's KeyboardInterrupt, for a tool about to let rclpy.init install its
-    handlers (they chain to the previous one, which must not be the immediate exit)."""
-    if signal.getsignal(signal.SIGINT) is _quiet_exit:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 install()

@@ -1,7 +1,9 @@
-"""One life cycle for the project's long-running nodes (rig, recorder, replay, vibration, monitor,
-foxglove_server).
+"""One life cycle for every node: `run_node` for the long-running ones (rig, recorder, replay,
+vibration, monitor, foxglove_server), `run_tool` for the one-shot tools (ramp, fault).
 
     sys.exit(run_node('rig', Rig, args, errors=(ParameterError,)))
+    return run_tool('ramp', argv, make_ramp, run_ramp, errors=(RigError,),
+                    on_interrupt=Ramp.hold_here)
 
 `run_node(name, node_factory, args=None, *, errors=(), on_start=None)` -> process exit code:
 
@@ -24,10 +26,21 @@ foxglove_server).
    line, exit 1), then the executor and the node are destroyed, rclpy shut down. So no timer
    or intake drain runs while close() destroys what it uses.
 
-The one-shot tools (ramp, fault) call `install_tool_signals()` instead of letting rclpy.init
-install its handlers: SIGINT/SIGTERM only set `TOOL_STOP`, and the tools' spin loops call
-`raise_if_stopped()`, so the KeyboardInterrupt comes out of the tool's own code, never from
-inside rclpy or a `finally` that is cleaning up.
+`run_tool(name, argv, node_factory, body, *, errors=(), on_interrupt=None)` -> exit code, for a
+tool that does one job on the main thread and ends (its own spin loops, no executor):
+
+1. `install_tool_signals()`: SIGINT/SIGTERM only set `TOOL_STOP`, and the tool's spin loops call
+   `raise_if_stopped()`, so the KeyboardInterrupt comes out of the tool's own code, never from
+   inside rclpy or a `finally` that is cleaning up.
+2. The ROS arguments are checked and rclpy started as in run_node (one line, exit 2).
+3. `node_factory()` builds the node, `body(node)` does the job and returns the exit code. An
+   exception of a type in `errors` is one line `NAME: error: ...`, exit 1. A stop request
+   (or ExternalShutdownException) is exit 130, after `on_interrupt(node)` (ramp holds the rotor
+   where it is).
+4. The node is destroyed and rclpy shut down, whatever happened.
+
+Usage errors a tool finds before any ROS start-up (its own options, a file it reads) go through
+`usage_error(name, exc)`: the same one line, exit 2.
 
 `name_native_thread()` gives the calling thread its Python name at the OS level too, so
 `top -H`, py-spy and the rig's benchmark can tell the executor, stepping and publishing threads
@@ -43,13 +56,15 @@ import tempfile
 import threading
 from collections.abc import Callable, Sequence
 from types import FrameType
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeVar
 
 from dualrotor_ros.tools.cliargs import YamlFileError, load_yaml_file
 
 if TYPE_CHECKING:
     from rclpy.executors import Executor
     from rclpy.node import Node
+
+NodeT = TypeVar('NodeT', bound='Node')
 
 EXIT_OK = 0
 EXIT_ERROR = 1
@@ -63,7 +78,7 @@ TOOL_STOP = threading.Event()        # a one-shot tool was asked to stop
 
 
 def install_tool_signals() -> None:
-    """SIGINT/SIGTERM set TOOL_STOP (for ramp and fault; see the module docstring)."""
+    """SIGINT/SIGTERM set TOOL_STOP (run_tool; see the module docstring)."""
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: TOOL_STOP.set())
 
@@ -199,8 +214,21 @@ class Lifecycle:
             executor.spin_once()
 
 
-def _error(name, exc):
-    print(f'{name}: error: {exc}', file=sys.stderr)
+def print_error(name: str, exc: object) -> None:
+    """`NAME: error: ...` on stderr, on one line (YAML parser messages span several)."""
+    print(f'{name}: error: ' + ' '.join(str(exc).split()), file=sys.stderr)
+
+
+def usage_error(name: str, exc: object) -> int:
+    """A usage error found before any ROS start-up: one line, the usage exit code."""
+    print_error(name, exc)
+    return EXIT_USAGE
+
+
+def start_rclpy(argv: Sequence[str]) -> None:
+    """The ROS arguments checked, then rclpy started; ArgumentError if either refuses."""
+    check_ros_arguments(argv)
+    init_rclpy(argv)
 
 
 def run_node(name: str, node_factory: Callable[[], Node], args: Sequence[str] | None = None, *,
@@ -213,10 +241,9 @@ def run_node(name: str, node_factory: Callable[[], Node], args: Sequence[str] | 
     from rclpy.executors import SingleThreadedExecutor
     argv = list(sys.argv if args is None else args)
     try:
-        check_ros_arguments(argv)
-        init_rclpy(argv)
+        start_rclpy(argv)
     except ArgumentError as exc:
-        _error(name, exc)
+        print_error(name, exc)
         return EXIT_USAGE
     except KeyboardInterrupt:
         return EXIT_INTERRUPTED
@@ -228,11 +255,11 @@ def run_node(name: str, node_factory: Callable[[], Node], args: Sequence[str] | 
         try:
             node = node_factory()
         except InvalidParameterTypeException as exc:
-            _error(name, f'{exc}; ROS parameters are typed: write floats with a decimal point '
-                         f'(5.0, not 5)')
+            print_error(name, f'{exc}; ROS parameters are typed: write floats with a decimal '
+                              f'point (5.0, not 5)')
             return EXIT_ERROR
         except (InvalidParameterValueException,) + tuple(errors) as exc:
-            _error(name, exc)
+            print_error(name, exc)
             return EXIT_ERROR
         except KeyboardInterrupt:
             return EXIT_INTERRUPTED
@@ -253,7 +280,7 @@ def run_node(name: str, node_factory: Callable[[], Node], args: Sequence[str] | 
             while not life.stop.wait(3600.0):   # a signal interrupts the wait
                 pass
     except tuple(errors) as exc:
-        _error(name, exc)
+        print_error(name, exc)
         code = EXIT_ERROR
     finally:
         life.node = node if node is not None else object()
@@ -267,7 +294,7 @@ def run_node(name: str, node_factory: Callable[[], Node], args: Sequence[str] | 
             try:
                 node.close()
             except tuple(errors) as exc:
-                _error(name, exc)
+                print_error(name, exc)
                 code = EXIT_ERROR
         if executor is not None:
             executor.shutdown()
@@ -276,3 +303,33 @@ def run_node(name: str, node_factory: Callable[[], Node], args: Sequence[str] | 
         rclpy.try_shutdown()
         life.restore_signals()
     return code
+
+
+def run_tool(name: str, argv: Sequence[str], node_factory: Callable[[], NodeT],
+             body: Callable[[NodeT], int], *, errors: tuple[type[BaseException], ...] = (),
+             on_interrupt: Callable[[NodeT], object] | None = None) -> int:
+    """Run a one-shot tool from its ROS start-up to a clean shutdown (see the module
+    docstring); returns the process exit code."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    install_tool_signals()
+    node = None
+    try:
+        start_rclpy(argv)
+        node = node_factory()
+        raise_if_stopped()   # a signal while starting: no job begun
+        return body(node)
+    except ArgumentError as exc:
+        print_error(name, exc)
+        return EXIT_USAGE
+    except tuple(errors) as exc:
+        print_error(name, exc)
+        return EXIT_ERROR
+    except (KeyboardInterrupt, ExternalShutdownException):
+        if node is not None and on_interrupt is not None:
+            on_interrupt(node)
+        return EXIT_INTERRUPTED
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()

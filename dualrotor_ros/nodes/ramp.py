@@ -38,7 +38,6 @@ from typing import Any
 
 import rclpy
 import yaml
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -48,8 +47,8 @@ from std_msgs.msg import Float64, Float64MultiArray, String
 from dualrotor_ros.contract import topics as T
 from dualrotor_ros.tools.cliargs import (YamlFileError, existing_file, float_in_range,
                                          load_yaml_file, positive_float)
-from dualrotor_ros.nodes.lifecycle import (ArgumentError, init_rclpy, install_tool_signals,
-                                           raise_if_stopped)
+from dualrotor_ros.nodes.lifecycle import EXIT_OK, raise_if_stopped, run_tool, usage_error
+from dualrotor_ros.nodes.node_help import plain_arguments
 from dualrotor_ros.contract.units import RAD_S_PER_RPM, RPM_PER_RAD_S, S_PER_NS
 from dualrotor_ros.tools.fleet import NAMESPACE_HELP, namespaced_argv
 
@@ -370,41 +369,23 @@ def steps_from_args(a: argparse.Namespace) -> list[dict[str, Any]]:
 
 def main(args: Sequence[str] | None = None) -> int:
     argv = namespaced_argv(args, 'ramp')
-    a = build_parser().parse_args(rclpy.utilities.remove_ros_args(argv)[1:])
+    a = build_parser().parse_args(plain_arguments(argv))   # rclpy's would raise on bad ones
     try:
         steps = steps_from_args(a)
     except ProfileError as exc:
-        print(f'ramp: error: {exc}', file=sys.stderr)
-        return 2
-    # SIGINT/SIGTERM from here on stop the tool at its next spin (no traceback from rclpy).
-    install_tool_signals()
-    node = None
-    try:
-        init_rclpy(argv)
-        node = Ramp(steps, a.publish_rate, a.wall_clock)
+        return usage_error('ramp', exc)
+
+    def ramp(node: Ramp) -> int:
         if not node.wait_for_rig(a.timeout):
-            print(f'ramp: error: no rig (setpoint and ramp subscribers, joint_states, /clock'
-                  f'{"" if a.wall_clock else ", rig_info"}) within {a.timeout:g} s',
-                  file=sys.stderr)
-            return 1
+            raise RigError(f'no rig (setpoint and ramp subscribers, joint_states, /clock'
+                           f'{"" if a.wall_clock else ", rig_info"}) within {a.timeout:g} s')
         node.run()
         node.spin_for(0.5)   # let the last reliable setpoints reach the rig
         node.get_logger().info('ramp done')
-        return 0
-    except ArgumentError as exc:
-        print(f'ramp: error: {exc}', file=sys.stderr)
-        return 2
-    except RigError as exc:
-        print(f'ramp: error: {exc}', file=sys.stderr)
-        return 1
-    except (KeyboardInterrupt, ExternalShutdownException):
-        if node is not None:
-            node.hold_here()
-        return 130
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+        return EXIT_OK
+
+    return run_tool('ramp', argv, lambda: Ramp(steps, a.publish_rate, a.wall_clock), ramp,
+                    errors=(RigError,), on_interrupt=Ramp.hold_here)
 
 
 if __name__ == '__main__':

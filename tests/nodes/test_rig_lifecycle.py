@@ -1,9 +1,11 @@
-"""The node life cycle shared by rig and recorder (dualrotor_ros.nodes.lifecycle): a missing,
+"""The node life cycle shared by every node (dualrotor_ros.nodes.lifecycle): a missing,
 unreadable or malformed --params-file, ROS arguments rclpy refuses, and parameter values of the
 wrong type or range end in one line naming the problem and a non-zero exit, no traceback;
-wait_for_subscribers holds the rig at t = 0."""
+wait_for_subscribers holds the rig at t = 0; run_tool's exit codes and shutdown, in a real
+process."""
 import signal
 import subprocess
+import sys
 import time
 
 import pytest
@@ -51,6 +53,92 @@ def test_bad_ros_arguments_are_one_line(bad_files, command, args, code, message)
     assert done.stderr.startswith(f'{command}: error: ') and message.format(dir=bad_files) in \
         done.stderr, done.stderr
     assert done.stderr.count('\n') == 1 and 'Traceback' not in done.stderr, done.stderr
+
+
+TOOL_ARGS = {'ramp': ['--to-rpm', '100', '--timeout', '2'], 'fault': ['--timeout', '2', 'show']}
+
+
+@pytest.mark.parametrize('command', ['ramp', 'fault'])
+@pytest.mark.parametrize('args, message', [
+    (['--params-file', '{dir}/missing.yaml'], '--params-file {dir}/missing.yaml: No such file'),
+    (['--params-file', '{dir}/flat.yaml'], "node entry 'rig' must hold a ros__parameters"),
+    (['-p', 'foo'], "invalid ROS arguments: Couldn't parse parameter override rule: '-p foo'"),
+])
+def test_tools_refuse_bad_ros_arguments_in_one_line(bad_files, command, args, message):
+    # The one-shot tools check their ROS arguments as the long-running nodes do (run_tool).
+    args = [a.format(dir=bad_files) for a in args]
+    done = subprocess.run([script(command), *TOOL_ARGS[command], '--ros-args', *args],
+                          env=ros_env(DOMAIN), cwd=REPO, capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.startswith(f'{command}: error: ') and message.format(dir=bad_files) in \
+        done.stderr, done.stderr
+    assert done.stderr.count('\n') == 1 and 'Traceback' not in done.stderr, done.stderr
+
+
+# A one-shot tool on run_tool whose body does what argv[1] says; after run_tool it prints
+# whether rclpy is still up and exits with run_tool's code.
+TOOL = """
+import sys, time
+import rclpy
+from rclpy.node import Node
+from dualrotor_ros.nodes.lifecycle import raise_if_stopped, run_tool
+
+class ToolError(RuntimeError):
+    pass
+
+def body(node):
+    what = sys.argv[1]
+    if what == 'fail':
+        raise ToolError('the rig\\nsaid no')
+    if what == 'spin':
+        print('spinning', flush=True)
+        while True:
+            raise_if_stopped()
+            time.sleep(0.01)
+    return int(what)
+
+code = run_tool('probe', sys.argv, lambda: Node('probe'), body, errors=(ToolError,),
+                on_interrupt=lambda node: print('held', node.get_name(), flush=True))
+print('rclpy up after run_tool:', rclpy.ok(), flush=True)
+sys.exit(code)
+"""
+
+
+def run_probe(*args, timeout=120):
+    return subprocess.run([sys.executable, '-c', TOOL, *args], env=ros_env(DOMAIN), cwd=REPO,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.mark.parametrize('args, code, stderr', [
+    (['0'], 0, ''),
+    (['3'], 3, ''),                                   # the body's own code passes through
+    (['fail'], 1, 'probe: error: the rig said no\n'),  # a listed error: one line
+    (['0', '--ros-args', '--params-file'], 2, 'probe: error: --params-file needs a file name\n'),
+    (['0', '--ros-args', '-r'], 2,   # rcl's reason goes on after this
+     "probe: error: invalid ROS arguments: Couldn't parse trailing -r flag"),
+])
+def test_run_tool_exit_codes(args, code, stderr):
+    done = run_probe(*args)
+    assert done.returncode == code, (done.returncode, done.stderr)
+    assert done.stderr.startswith(stderr) and done.stderr.count('\n') == (1 if stderr else 0), \
+        done.stderr
+    assert done.stdout == 'rclpy up after run_tool: False\n', done.stdout
+
+
+@pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM])
+def test_run_tool_stops_on_a_signal_with_the_tools_hook(signum):
+    proc = subprocess.Popen([sys.executable, '-c', TOOL, 'spin'], env=ros_env(DOMAIN), cwd=REPO,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline() == 'spinning\n'
+        proc.send_signal(signum)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130 and err == '', (proc.returncode, err)
+    assert out == 'held probe\nrclpy up after run_tool: False\n', out
 
 
 @pytest.mark.parametrize('args, message', [
