@@ -1,4 +1,4 @@
-"""A quiet Ctrl-C while a node console script is still importing (rclpy, numpy, numba: the
+"""A quiet Ctrl-C while a node console script is still importing (rclpy, numpy, the model: the
 longest part of its start-up): exit code 130 and no KeyboardInterrupt traceback.
 
 Imported first by each node module (before rclpy). The handler only goes in when the process
