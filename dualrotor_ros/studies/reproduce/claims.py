@@ -13,6 +13,7 @@ from dualrotor_ros.contract.units import M_PER_UM, NM_PER_M
 from ..evidence import base_difference, group, reassess
 from ..sweep import row_key
 from .data import Carried, claim_texts
+from .regime import HIGH_RPM, LOW_RPM
 from .settings import MODELS, NOT_RUN, PERIODIC, REFERENCE_RUN, RULES, SINGLE, UM
 
 # (text, passed: True / False / None (undecided) / NOT_RUN, exclusive) of one part of a claim.
@@ -314,14 +315,24 @@ def claim_routes(model: str, res: dict) -> list[Part]:
 def claim_a(model: str, s1: dict) -> list[Part]:
     vcl = s1['vc_lines']
     present = all(a > 1e-4 for _, a in vcl.values())
-    nr = s1['nonrepeat']
+    thr = RULES['nonrepeat_periodic']
+    cl, teq = s1['closure'], s1['nonrepeat_teq']
+
+    def at(rotor):
+        return '; '.join(f'every {n} period ({p:.3g} s) {r:.3f}' for n, (r, p) in
+                         cl[rotor].items())
     parts = [('VC line of each bearing in its deflection (' + ', '.join(
         f'b{b} {a * NM_PER_UM:.2g} nm at {f:.3g} Hz' for b, (f, a) in vcl.items()) + ')', present,
         False),
-        (f'inner rotor periodic (non-repeat over T_eq {nr["inner"]:.3f})',
-         nr['inner'] < RULES['nonrepeat_periodic'], False),
-        (f'outer rotor quasi-periodic (non-repeat over T_eq {nr["outer"]:.3f})',
-         nr['outer'] >= RULES['nonrepeat_periodic'], False)]
+        (f'inner rotor a closed orbit over the VC period of bearings 1/2 (e = '
+         f'{s1["eccentricity_um"]:g} µm; non-closure = RMS change of (x, y) between samples '
+         f'one period apart over twice the orbit\'s RMS radius, closed below {thr:g}: '
+         f'{at("inner")})', all(r < thr for r, _ in cl['inner'].values()), False),
+        (f'outer rotor quasi-periodic: not closed over the VC period of bearing 3 nor of '
+         f'bearing 4, nor over T_eq = {s1["t_eq_s"]:g} s, which every line shares on '
+         f'commensurate geometry (non-closure at least {thr:g}: {at("outer")}; T_eq '
+         f'{teq["outer"]:.3f})',
+         all(r >= thr for r, _ in cl['outer'].values()) and teq['outer'] >= thr, False)]
     if s1['measured']:
         n_ok = sum(m[4] for m in s1['measured'])
         parts.append((f'reconstruction line amplitudes within ±5 % ({n_ok}/{len(s1["measured"])})',
@@ -330,19 +341,32 @@ def claim_a(model: str, s1: dict) -> list[Part]:
 
 
 def claim_f(fig6: dict) -> list[Part]:
-    o = fig6['orders']
-    vcn = list(fig6['vc_orders'])
+    """Sums of the tracked line amplitudes (each VC line and f_VC ± k f_I, f_VC ± k f_II,
+    k = 1, 2, as orders of N1 and N2), median below LOW_RPM and above HIGH_RPM of N1."""
+    s, g = fig6['summary'], RULES['order_growth']
 
-    def growth(rotor):
-        lo = sum(o[rotor][n][0] for n in vcn)
-        hi = sum(o[rotor][n][1] for n in vcn)
-        return hi / lo if lo > 0 else float('inf'), lo, hi
-    gi, li, hi_i = growth('inner')
-    go, lo_o, hi_o = growth('outer')
-    g = RULES['order_growth']
-    return [(f'VC orders grow with speed in rotor I (sum {li:.2g} -> {hi_i:.2g} µm, ×{gi:.2g})',
-             gi >= g, False),
-            (f'little change in rotor II (×{go:.2g})', 1 / g <= go <= g, False)]
+    def factor(rotor, key):
+        lo, hi = s[rotor][key]
+        return hi / lo if lo > 0 else float('inf')
+
+    def split(rotor):
+        return (f'VC lines ×{factor(rotor, "vc"):.2g}, combinations ×'
+                f'{factor(rotor, "comb"):.2g}')
+    gi, go = factor('inner', 'total'), factor('outer', 'total')
+    (li, hi_i), (lo_o, hi_o) = s['inner']['total'], s['outer']['total']
+    undecided = not all(np.isfinite([li, hi_i, lo_o, hi_o]))
+    return [(f'VC and combination lines grow with speed in rotor I (sum of the tracked lines '
+             f'f_VC, f_VC ± k f_I, f_VC ± k f_II, k = 1, 2, in windows of {fig6["revs"]} inner '
+             f'turns, e = {fig6["eccentricity_um"]:g} µm; median below {LOW_RPM:g} r/min '
+             f'{li:.2g} µm, above {HIGH_RPM:g} r/min {hi_i:.2g} µm: ×{gi:.2g}, grows at ×{g:g} '
+             'or more; '
+             f'{split("inner")}'
+             + ('; commensurate geometry: these orders are shaft harmonics m f_I + n f_II too'
+                if fig6.get('commensurate') else '') + ')', None if undecided else gi >= g,
+             False),
+            (f'little change in rotor II (the same sum {lo_o:.2g} -> {hi_o:.2g} µm: ×{go:.2g}, '
+             f'little within ×{1 / g:g}-×{g:g}; {split("outer")})',
+             None if undecided else 1 / g <= go <= g, False)]
 
 
 def claim_e17(jt: Mapping[tuple[float, str], dict],

@@ -16,13 +16,17 @@ from dualrotor_ros.analysis.chaos import laminar_phases, return_map
 from dualrotor_ros.analysis.orbit import orbit
 from dualrotor_ros.analysis.spectra import amplitude_spectrum
 from dualrotor_ros.analysis.waterfall import waterfall
-from dualrotor_ros.contract.units import M_PER_UM, NM_PER_M, rpm_to_hz
+from dualrotor_ros.analysis.poincare import equivalent_period
+from dualrotor_ros.contract.units import M_PER_UM, NM_PER_M, RAD_PER_TURN, RPM_PER_RAD_S, rpm_to_hz
 from dualrotor_ros.model import load_parameters
 from dualrotor_ros.model.linear import _bearing_kinematics, linearise
 
 from ..sweep import plot_bifurcation, row_key
+from ..sweep.runners import forcing_commensurate
 from .claims import by_direction
-from .data import model_overrides, s1_expected
+from .data import s1_expected
+from .regime import (HIGH_RPM, LOW_RPM, TRACK_SAMPLES_PER_REV, combination_orders, low_high,
+                     order_tracks, runup_overrides, s1_overrides, track_revolutions, vc_hz)
 from .runs import nonrepeat_ratio, vc_orders
 from .settings import DPI, FIG_NAMES, ORBIT_FIGS, RPM, S2_BEARINGS, SCENARIO, UM
 
@@ -42,18 +46,17 @@ def _save(fig, path):
 def figs_4_5(model: str, out: Path,
              s1: tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]]) -> dict:
     t_long, q_long, kp_long = s1
-    params = load_parameters('S1', model_overrides(model))
+    params = load_parameters('S1', s1_overrides(model))
     sel = t_long < 15.0 + 1e-9          # the paper-like 6 s window, t = 9-15 s
     t, q = t_long[sel], q_long[sel]
     fs = 1000.0
-    f_i, f_ii = rpm_to_hz(100.0), rpm_to_hz(120.0)
-    orders = vc_orders(params)
-    vc = {'VC 1/2': orders['VC 1/2'] * f_i, 'VC 3': orders['VC 3'] * f_i,
-          'VC 4': orders['VC 4'] * f_i, '1X I': f_i, '1X II': f_ii}
+    f_i, f_ii = (params[f'drive.{r}_speed'] / RAD_PER_TURN for r in ('inner', 'outer'))
+    vcb = vc_hz(params)
+    vc = {'VC 1/2': vcb[1], 'VC 3': vcb[3], 'VC 4': vcb[4], '1X I': f_i, '1X II': f_ii}
     delta = [T @ q_long.T for T in _bearing_kinematics(params)]
-    commensurate = model != 'realistic'
+    commensurate = forcing_commensurate(params)
     # Default geometry: the 6 s window is 2 T_eq and every line is on a bin (boxcar exact).
-    # Realistic: lines off the bins; a Hann window over the long record.
+    # Real geometry: lines off the bins; a Hann window over the long record.
     if commensurate:
         sig = {f'Delta_{b}y': delta[b - 1][1][sel] for b in (1, 2, 3, 4)}
         sig |= {'y_I': q[:, 1], 'y_II': q[:, 5]}
@@ -68,14 +71,23 @@ def figs_4_5(model: str, out: Path,
     for name, f, exp in s1_expected(model):
         amp = spectra[name].line(f, search_hz=search)[1]
         measured.append((name, f, amp, exp, abs(amp / exp - 1) <= 0.05))
-    vc_of = {1: vc['VC 1/2'], 2: vc['VC 1/2'], 3: vc['VC 3'], 4: vc['VC 4']}
-    vc_lines = {b: (vc_of[b], spectra[f'Delta_{b}y'].line(vc_of[b], search_hz=search)[1])
+    vc_lines = {b: (vcb[b], spectra[f'Delta_{b}y'].line(vcb[b], search_hz=search)[1])
                 for b in (1, 2, 3, 4)}
-    ratio = {}
-    kp_pts = {}
-    for rotor, (ix, iy) in (('inner', (0, 1)), ('outer', (4, 5))):
-        ratio[rotor], kp_pts[rotor] = nonrepeat_ratio(t_long, q_long[:, ix], q_long[:, iy],
-                                                      kp_long[0])
+    # Closure over the period of each VC line that drives the rotor (I: bearings 1/2; II:
+    # bearings 3 and 4), and over T_eq, which every line shares on commensurate geometry.
+    t_eq = equivalent_period(f_i, f_ii)[0]
+    closure, teq, pts = {}, {}, {}
+    for rotor, (ix, iy), drivers in (('inner', (0, 1), (1, 2)), ('outer', (4, 5), (3, 4))):
+        closure[rotor], pts[rotor] = {}, {}
+        for b in drivers:
+            if any(abs(vcb[b] - vcb[c]) < 1e-9 * vcb[b] for c in drivers if c < b):
+                continue                # bearings 1 and 2 share their VC line
+            name = 'VC 1/2' if rotor == 'inner' and abs(vcb[1] - vcb[2]) < 1e-9 * vcb[1] \
+                else f'VC {b}'
+            ratio, p = nonrepeat_ratio(t_long, q_long[:, ix], q_long[:, iy], 1.0 / vcb[b])
+            closure[rotor][name], pts[rotor][name] = (ratio, 1.0 / vcb[b]), p
+        teq[rotor] = nonrepeat_ratio(t_long, q_long[:, ix], q_long[:, iy], t_eq)[0]
+    e_um = params['rotor_inner.eccentricity'] * UM
     files = []
     for rotor, (ix, iy), fig_no in (('inner', (0, 1), 4), ('outer', (4, 5), 5)):
         roman = 'I' if rotor == 'inner' else 'II'
@@ -91,92 +103,172 @@ def figs_4_5(model: str, out: Path,
         ax_t.set_ylabel(f'displacement of rotor {roman} (µm)')
         ax_t.legend(fontsize=7)
         ax_t.grid(True, lw=0.3)
-        orb = orbit(t, q[:, ix], q[:, iy], kp_long[0 if rotor == 'inner' else 1], rotor=rotor)
+        orb = orbit(t, q[:, ix], q[:, iy])
         ax_o.plot(orb.x_um, orb.y_um, lw=0.6)
-        ax_o.scatter(orb.kp_x_um, orb.kp_y_um, **plots.KP_STYLE)
-        ax_o.set_aspect('equal', adjustable='datalim')
-        ax_o.set_xlabel('x, mean removed (µm)')
-        ax_o.set_ylabel('y, mean removed (µm)')
-        ax_o.set_title('orbit, t = 9-15 s (keyphasor dots)', fontsize=8)
+        ax_o.set_title('orbit, t = 9-15 s', fontsize=8)
         spec = spectra['y_I' if rotor == 'inner' else 'y_II']
         ax_s.semilogy(spec.freq_hz, np.maximum(spec.amplitude_um, 1e-7), lw=0.8)
-        for name, f in vc.items():
+        for k, (name, f) in enumerate(sorted(vc.items(), key=lambda v: v[1])):
             ax_s.axvline(f, color='tab:red', lw=0.6, ls='--')
-            ax_s.annotate(name, (f, 1.0), xycoords=('data', 'axes fraction'), rotation=90,
-                          va='top', ha='right', fontsize=7, color='tab:red')
+            ax_s.annotate(name, (f, 1.0 - 0.2 * (k % 2)), xycoords=('data', 'axes fraction'),
+                          rotation=90, va='top', ha='right', fontsize=7, color='tab:red')
         ax_s.set_xlim(0, 40)
         ax_s.set_xlabel('frequency (Hz)')
         ax_s.set_ylabel(f'y of rotor {roman}, amplitude (µm, zero-to-peak)', fontsize=8)
         ax_s.set_title(spec.label(), fontsize=8)
         ax_s.grid(True, lw=0.3, which='both')
-        pts = (kp_pts[rotor] - kp_pts[rotor].mean(axis=0)) * UM
-        ax_p.plot(pts[:, 0], pts[:, 1], '.', ms=3)
-        ax_p.set_xlabel('x at rotor-I keyphasor (µm)')
-        ax_p.set_ylabel('y at rotor-I keyphasor (µm)')
-        ax_p.set_title(f'{len(pts)} returns, every one; non-repeat over T_eq '
-                       f'{ratio[rotor]:.3f}', fontsize=8)
-        ax_p.grid(True, lw=0.3)
-        fig.suptitle(f'Fig {fig_no} ({model}): 100/120 r/min, rotor {roman}', fontsize=10)
+        # On the orbit's scale: a closed orbit piles its samples onto one point.
+        ax_p.plot(orb.x_um, orb.y_um, lw=0.4, color='0.75')
+        for name, p in pts[rotor].items():
+            p = p * UM - (orb.mean_x_um, orb.mean_y_um)
+            ratio, period = closure[rotor][name]
+            ax_p.plot(p[:, 0], p[:, 1], '.', ms=2, alpha=0.6,
+                      label=f'every {name} period ({period:.3g} s): {ratio:.3f}')
+        for ax in (ax_o, ax_p):
+            ax.set_aspect('equal', adjustable='datalim')
+            ax.set_xlabel('x, mean removed (µm)')
+            ax.set_ylabel('y, mean removed (µm)')
+            ax.grid(True, lw=0.3)
+        ax_p.set_title(f'sampled once per VC period, t = 9-{t_long[-1]:.0f} s\n'
+                       f'non-closure (over T_eq = {t_eq:g} s: {teq[rotor]:.3f})', fontsize=8)
+        ax_p.legend(fontsize=6, loc='lower center')
+        fig.suptitle(f'Fig {fig_no} ({model}): 100/120 r/min, e = {e_um:g} µm, rotor {roman}',
+                     fontsize=10)
         files.append(_save(fig, out / f'fig{fig_no:02d}_{model}_s1_{rotor}.png'))
     fig = _figure((7.5, 7.0))
     axes = fig.subplots(4, 1, sharex=True)
     for ax, b in zip(axes, (1, 2, 3, 4)):
         spec = spectra[f'Delta_{b}y']
         ax.semilogy(spec.freq_hz, np.maximum(spec.amplitude_um * NM_PER_M * M_PER_UM, 1e-4), lw=0.8)
-        ax.axvline(vc_of[b], color='tab:red', lw=0.6, ls='--')
+        ax.axvline(vcb[b], color='tab:red', lw=0.6, ls='--')
         ax.set_ylabel(f'bearing {b}\ny deflection (nm)', fontsize=8)
         ax.grid(True, lw=0.3)
     axes[-1].set_xlim(0, 60)
     axes[-1].set_xlabel('frequency (Hz)')
-    axes[0].set_title(f'100/120 r/min ({model}): bearing deflection spectra (zero-to-peak), '
-                      'VC lines dashed', fontsize=10)
+    axes[0].set_title(f'100/120 r/min ({model}, e = {e_um:g} µm): bearing deflection spectra '
+                      '(zero-to-peak), VC lines dashed', fontsize=10)
     files.append(_save(fig, out / f'fig04_{model}_s1_bearing_spectra.png'))
-    return {'measured': measured, 'files': files, 'nonrepeat': ratio, 'vc_hz': vc,
-            'vc_lines': vc_lines, 'duration_s': float(t_long[-1] - t_long[0])}
+    return {'measured': measured, 'files': files, 'closure': closure, 'nonrepeat_teq': teq,
+            't_eq_s': t_eq, 'eccentricity_um': e_um, 'vc_hz': vc, 'vc_lines': vc_lines,
+            'duration_s': float(t_long[-1] - t_long[0])}
 
 
-def fig_6(model: str, out: Path, settings: Mapping,
-          run: tuple[np.ndarray, np.ndarray, float]) -> dict:
-    q, w, duration = run
-    fs = 5000.0
-    t = np.arange(len(q)) / fs
-    params = load_parameters(SCENARIO[model])
-    vco = vc_orders(params)
-    orders = {'1X': 1.0, '1.2X': 1.2, '2X': 2.0} | {k: round(v, 4) for k, v in vco.items()}
+def _orders_axis(ax, ratio, axis='x'):
+    """A second speed (or order) axis in N2 = ratio * N1 (orders of N2 = orders of N1 / ratio)."""
+    fwd = (lambda v: v * ratio, lambda v: v / ratio)
+    return (ax.secondary_xaxis('top', functions=fwd) if axis == 'x'
+            else ax.secondary_yaxis('right', functions=fwd))
+
+
+def fig_6(model: str, out: Path, settings: Mapping, run: dict) -> dict:
+    x, w, fs = run['x'], run['speed'], run['fs']
+    t = np.arange(len(x)) / fs
+    ratio = 1.2
+    params = load_parameters('S2', runup_overrides(model, run['accel'])[0])
+    top_hz = rpm_to_hz(float(np.max(w[:, 0])) * RPM_PER_RAD_S)
+    # Lines the record and the order resampling can hold (below 0.9 of either Nyquist).
+    o_max = 0.9 * min(fs / 2 / top_hz, TRACK_SAMPLES_PER_REV / 2)
+    lines = {n: v for n, v in combination_orders(vc_orders(params, ratio), ratio).items()
+             if v[1] < o_max}
+    orders = {n: o for n, (_, o) in lines.items()}
+    shaft = {'1X': 1.0, f'{ratio:g}X': ratio}
+    revs = track_revolutions(list(orders.values()), ratio)
+    f_max = 1000.0                      # the VC 1/2 and VC 4 families; all in the orders figure
     files, tracks = [], {}
+    title = (f'run-up 500-10000 r/min at {run["accel"]:g} rad/s², e = '
+             f'{run["eccentricity"] * UM:g} µm')
     for col, rotor in ((0, 'inner'), (1, 'outer')):
         roman = 'I' if rotor == 'inner' else 'II'
-        wf = waterfall(q[:, col], fs, lambda tc: np.interp(tc, t, w) / RPM,
+        wf = waterfall(x[:, col], fs, lambda tc: np.interp(tc, t, w[:, 0]) * RPM_PER_RAD_S,
                        resolution_hz=settings['waterfall_hz'], probe=f'x of rotor {roman}')
         for log in (False, True):
             fig, _ = plots.plot_waterfall(
-                wf, None, title=f'Fig 6 ({model}): run-up 500-10000 r/min at '
-                                f'{settings["runup_accel"]:g} rad/s², x of rotor {roman}',
-                f_max_hz=1000.0, orders=tuple(orders.values()), log=log,
-                zero_to_peak=True)
+                wf, None, title=f'Fig 6 ({model}): {title}, x of rotor {roman}',
+                f_max_hz=f_max, orders=(1.0, ratio, 2.0), log=log, zero_to_peak=True,
+                floor_db=-80.0)
+            ax = fig.axes[0]
+            rpm = np.array([wf.speed_rpm.min(), wf.speed_rpm.max()])
+            mains = [n for n, (vc, _) in lines.items() if n == vc]
+            for n, (vc, o) in lines.items():
+                main = n == vc
+                ax.plot(o * rpm_to_hz(rpm), rpm, ls='--' if main else ':', zorder=10 ** 6,
+                        lw=0.8 if main else 0.5, color='tab:red' if main else 'tab:orange')
+                f_end = o * rpm_to_hz(rpm[1])
+                if main and f_end < f_max:
+                    ax.annotate(n, (f_end, rpm[1]), fontsize=6, color='tab:red',
+                                zorder=10 ** 6, ha='left' if mains.index(n) % 2 else 'right',
+                                va='bottom')
+            ax.set_ylabel('N1, inner rotor speed (r/min)')
+            _orders_axis(ax, ratio, 'y').set_ylabel('N2, outer rotor speed (r/min)')
+            ax.text(0.99, 0.01, 'VC lines red dashed, VC ± k f_I, VC ± k f_II (k = 1, 2) '
+                    'orange dotted', transform=ax.transAxes, ha='right', fontsize=6,
+                    zorder=10 ** 6, bbox={'fc': 'white', 'ec': 'none', 'alpha': 0.8})
             files.append(_save(fig, out / f'fig06_{model}_waterfall_{rotor}'
                                           f'{"_log" if log else ""}.png'))
-        tracks[rotor] = (wf.speed_rpm, {n: wf.order_track(o) for n, o in orders.items()})
-    fig = _figure((7.5, 5.6))
-    axes = fig.subplots(2, 1, sharex=True)
-    for ax, rotor in zip(axes, ('inner', 'outer')):
-        rpm, tr = tracks[rotor]
-        for n, amp in tr.items():
-            ax.semilogy(rpm, np.maximum(amp, 1e-6), lw=0.8, label=f'{n} ({orders[n]:g}×)')
-        ax.set_ylabel(f'x of rotor {"I" if rotor == "inner" else "II"}\n'
-                      '(µm, zero-to-peak)', fontsize=8)
-        ax.grid(True, lw=0.3, which='both')
-        ax.legend(fontsize=6, ncol=3)
-    axes[-1].set_xlabel('inner rotor speed (r/min); outer at 1.2×')
-    axes[0].set_title(f'Fig 6 ({model}): order tracks of the run-up (log scale)', fontsize=10)
-    files.append(_save(fig, out / f'fig06_{model}_orders.png'))
+        tracks[rotor] = order_tracks(x[:, col], fs, run['kp'][0], w[:, 0], orders | shaft, revs,
+                                     samples_per_rev=TRACK_SAMPLES_PER_REV)
+    summary = _fig_6_orders(model, out, title, lines, shaft, tracks, revs, ratio)
+    files.append(f'fig06_{model}_orders.png')
+    return {'files': files, 'duration_s': run['duration_s'], 'accel': run['accel'],
+            'eccentricity_um': run['eccentricity'] * UM, 'revs': revs, 'summary': summary,
+            'lines': lines, 'cpu_s': run.get('cpu_s'),
+            'commensurate': forcing_commensurate(params)}
+
+
+def _fig_6_orders(model, out, title, lines, shaft, tracks, revs, ratio):
+    """Order tracks against N1 and N2 (left) and order spectra at low and high speed (right);
+    returns {rotor: {'vc', 'comb', 'total': (low, high) median sums, µm}}."""
+    fig = _figure((11.0, 7.5))
+    axes = fig.subplots(2, 2, gridspec_kw={'width_ratios': (1.1, 1.0)})
+    vcs = list(dict.fromkeys(v for v, _ in lines.values()))
+    colours = dict(zip(vcs, ('tab:red', 'tab:green', 'tab:purple', 'tab:brown')))
     summary = {}
-    for rotor, (rpm, tr) in tracks.items():
-        lo, hi = rpm < 3000, rpm > 9000
-        summary[rotor] = {n: (float(np.median(a[lo])), float(np.median(a[hi])))
-                          for n, a in tr.items()}
-    return {'files': files, 'duration_s': duration, 'orders': summary,
-            'vc_orders': {k: v for k, v in orders.items() if k.startswith('VC')}}
+    for (ax, ax_sp), rotor in zip(axes, ('inner', 'outer')):
+        roman = 'I' if rotor == 'inner' else 'II'
+        tr = tracks[rotor]
+        rpm, amp = tr['rpm'], {n: a * UM for n, a in tr['amp'].items()}
+        for n in shaft:
+            ax.semilogy(rpm, amp[n], lw=0.8, color='0.6', ls='-' if n == '1X' else '--',
+                        label=f'{n} (shaft)')
+        total = sum(amp[n] for n in lines)
+        for vc in vcs:
+            combo = sum(amp[n] for n, (v, _) in lines.items() if v == vc and n != vc)
+            ax.semilogy(rpm, amp[vc], lw=1.0, color=colours[vc],
+                        label=f'{vc} ({lines[vc][1]:.4g} N1 = {lines[vc][1] / ratio:.4g} N2)')
+            ax.semilogy(rpm, np.maximum(combo, 1e-7), lw=0.7, ls=':', color=colours[vc],
+                        label=f'{vc} ± k f_I, ± k f_II: sum')
+        ax.semilogy(rpm, total, lw=1.4, color='k', label='VC + combinations: sum')
+        for edge in (LOW_RPM, HIGH_RPM):
+            ax.axvline(edge, color='0.4', lw=0.5, ls='-.')
+        ax.set_ylabel(f'x of rotor {roman}, line amplitude\n(µm, zero-to-peak)', fontsize=8)
+        ax.set_xlabel('N1, inner rotor speed (r/min)', fontsize=8)
+        _orders_axis(ax, ratio).set_xlabel('N2, outer rotor speed (r/min)', fontsize=8)
+        ax.grid(True, lw=0.3, which='both')
+        if rotor == 'inner':
+            fig.legend(handles=ax.get_legend_handles_labels()[0], fontsize=7, ncol=5,
+                       loc='outside lower center')
+        vc_sum = sum(amp[vc] for vc in vcs)
+        summary[rotor] = {k: low_high(rpm, a) for k, a in
+                          (('vc', vc_sum), ('comb', total - vc_sum), ('total', total))}
+        lo = [s for s in tr['spectra'] if s[0] < LOW_RPM] or tr['spectra'][:1]
+        for (r, sp), c in ((lo[len(lo) // 2], 'tab:blue'), (tr['spectra'][-1], 'k')):
+            ax_sp.semilogy(sp.order, np.maximum(sp.amplitude * UM, 1e-7), lw=0.5, color=c,
+                           label=f'{r:.0f} r/min')
+        for n, (vc, o) in lines.items():
+            ax_sp.axvline(o, color=colours[vc], lw=0.6 if n == vc else 0.4,
+                          ls='--' if n == vc else ':')
+        ax_sp.set_xlim(0, max(o for _, o in lines.values()) + 0.5)
+        ax_sp.set_ylim(bottom=1e-6)
+        ax_sp.set_xlabel('order of N1 (inner turns)', fontsize=8)
+        _orders_axis(ax_sp, 1.0 / ratio).set_xlabel('order of N2', fontsize=8)
+        ax_sp.set_ylabel('µm, zero-to-peak', fontsize=8)
+        ax_sp.grid(True, lw=0.3, which='both')
+        ax_sp.legend(fontsize=6, title=f'x of rotor {roman}, {revs} turns, Hann\ntracked: VC '
+                     'dashed, combinations dotted', title_fontsize=6)
+    fig.suptitle(f'Fig 6 ({model}): {title}; VC and combination lines tracked as orders of N1 '
+                 f'and N2 (windows of {revs} inner turns, half overlapping)', fontsize=9)
+    _save(fig, out / f'fig06_{model}_orders.png')
+    return summary
 
 
 def _nearest(values, target):

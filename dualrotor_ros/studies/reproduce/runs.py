@@ -3,6 +3,7 @@ Poincaré sections and intermittency series. Tasks are module-level functions (t
 """
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
@@ -10,6 +11,7 @@ from typing import TYPE_CHECKING, Any
 from multiprocessing import get_context
 
 import numpy as np
+from scipy.interpolate import CubicSpline
 
 from dualrotor_ros.contract.units import M_PER_UM, RAD_PER_TURN
 from dualrotor_ros.model.bearing import bearing_frequencies
@@ -17,6 +19,7 @@ from dualrotor_ros.model import Simulator, load_parameters
 
 from ..sweep import point_params, refined_grid, spec_from_named
 from .data import intermittency_path, model_overrides, read_intermittency, write_intermittency
+from .regime import runup_overrides, s1_overrides
 from .settings import INTERMITTENCY_MODELS, RPM, S2_BEARINGS, SCENARIO, UM
 
 if TYPE_CHECKING:
@@ -45,10 +48,11 @@ def vc_orders(params: ModelParameters, speed_ratio: float = 1.2) -> dict[str, fl
 
 # -- Figs 4-5: S1 low-speed varying compliance ----------------------------------------------
 def s1_run(task: tuple[str, float]) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
-    """S1 from rest to t_end: (t, q (n, 14) from t_discard, keyphasors), sampled at fs."""
+    """S1 from rest to t_end: (t, q (n, 14) from t_discard, keyphasors), sampled at fs; on real
+    bearing geometry in the paper's regime (regime.s1_overrides)."""
     model, t_end = task
     dt, fs, t_discard = 1e-5, 1000.0, 9.0
-    params = load_parameters('S1', {**model_overrides(model), 'simulation.dt': dt,
+    params = load_parameters('S1', {**s1_overrides(model), 'simulation.dt': dt,
                                     'simulation.sample_rate': fs})
     sim = Simulator(params, max_block_samples=1000)
     n_total, n_skip = int(round(t_end * fs)), int(round(t_discard * fs))
@@ -64,36 +68,50 @@ def s1_run(task: tuple[str, float]) -> tuple[np.ndarray, np.ndarray, tuple[np.nd
     return t, q, tuple(np.asarray(k) for k in kp)
 
 
-def nonrepeat_ratio(t: np.ndarray, x: np.ndarray, y: np.ndarray, kp_inner: np.ndarray,
-                    turns: int = 5) -> tuple[float, np.ndarray]:
-    """RMS change of (x, y) over one T_eq (= turns inner turns) at the rotor-I keyphasor,
-    over twice the RMS radius of the orbit: 0 for a T_eq-periodic response."""
-    kp = np.asarray(kp_inner, float)
-    kp = kp[(kp >= t[0]) & (kp <= t[-1])]
-    zx, zy = np.interp(kp, t, x), np.interp(kp, t, y)
-    dx, dy = zx[turns:] - zx[:-turns], zy[turns:] - zy[:-turns]
+def nonrepeat_ratio(t: np.ndarray, x: np.ndarray, y: np.ndarray,
+                    period: float) -> tuple[float, np.ndarray]:
+    """(ratio, samples (n, 2)): (x, y) sampled once every ``period`` s from t[0] (cubic
+    interpolation); the RMS change between successive samples over twice the RMS radius of the
+    orbit. 0 for an orbit that closes over ``period``; |sin(pi f period)| for a circle at f."""
+    if not period > 0 or t[-1] - t[0] < 2 * period:
+        raise ValueError(f'the non-repeat ratio needs a period > 0 and two of them in the '
+                         f'record; got {period!r} s over {t[-1] - t[0]:.3g} s')
+    tk = t[0] + period * np.arange(int(np.floor((t[-1] - t[0]) / period)) + 1)
+    pts = CubicSpline(t, np.column_stack([x, y]))(tk)
     r = np.sqrt(np.mean((x - x.mean()) ** 2 + (y - y.mean()) ** 2))
-    return float(np.sqrt(np.mean(dx ** 2 + dy ** 2)) / (2 * r)), np.c_[zx, zy]
+    d = np.diff(pts, axis=0)
+    return float(np.sqrt(np.mean(np.sum(d ** 2, axis=1))) / (2 * r)), pts
 
 
 # -- Fig 6: waterfall from a run-up ---------------------------------------------------------
-def runup(task: tuple[str, float]) -> tuple[np.ndarray, np.ndarray, float]:
+def runup(task: tuple[str, float]) -> dict:
+    """Run-up 500 -> 10000 r/min of rotor I, rotor II at 1.2x, at the ramp ``accel`` (rad/s^2;
+    on real bearing geometry the paper's regime, regime.runup_overrides): {'x': (n, 2) x_I,
+    x_II (m), 'speed': (n, 2) rad/s, 'kp': keyphasors of I and II (s), 'fs', 'duration_s',
+    'accel', 'eccentricity' (m), 'cpu_s'}."""
     model, accel = task
     fs = 5000.0
-    params = load_parameters('S2', {**model_overrides(model), 'simulation.dt': 1e-5,
+    over, accel = runup_overrides(model, accel)
+    params = load_parameters('S2', {**over, 'simulation.dt': 1e-5,
                                     'simulation.sample_rate': fs, 'drive.speed_ratio': 1.2,
                                     'drive.inner_speed': 500 * RPM,
                                     'drive.outer_speed': 600 * RPM,
                                     'drive.max_acceleration': accel})
+    cpu = time.process_time()
     sim = Simulator(params, max_block_samples=2500)
     sim.set_speed_setpoint('inner', 10000 * RPM)
     duration = (10000 - 500) * RPM / accel + 0.2
-    qs, speed = [], []
+    qs, speed, kp = [], [], ([], [])
     while sim.time < duration:
         block = sim.advance(2500)
         qs.append(block.q[:, [0, 4]].copy())
-        speed.append(block.speed[:, 0].copy())
-    return np.concatenate(qs), np.concatenate(speed), duration
+        speed.append(block.speed.copy())
+        for r in range(2):
+            kp[r].extend(block.keyphasor[r])
+    return {'x': np.concatenate(qs), 'speed': np.concatenate(speed),
+            'kp': tuple(np.asarray(k) for k in kp), 'fs': fs, 'duration_s': duration,
+            'accel': accel, 'eccentricity': params['rotor_inner.eccentricity'],
+            'cpu_s': time.process_time() - cpu}
 
 
 # -- Figs 7-16: bifurcation against clearance -----------------------------------------------
