@@ -1,11 +1,11 @@
 """One rolling-element bearing of the model, in one place (docs/model.md §3, docs/faults.md).
 
 Which bodies a bearing joins and which carry its rings (``BODIES``, ``RINGS``), how fast its cage
-turns (``cage_fractions``, ``bearing_frequencies``), which stiffness its contact law takes
-(``contact_stiffness``), the element law in NumPy form (``element_force``,
-``element_stiffness``: the reference model and the linearisation use it; the C kernel has its own
-form in csrc/contact.h, and the tests hold the two against each other) and its kinematic
-defect frequencies.
+turns (``cage_rate``, the one rolling law; ``cage_fractions`` and ``bearing_frequencies`` use
+it), which stiffness its contact law takes (``contact_stiffness``), the element law in NumPy form
+(``element_force``, ``element_stiffness``: the reference model and the linearisation use it; the
+C kernel has its own form in csrc/contact.h, and the tests hold the two against each other) and
+its kinematic defect frequencies.
 
 Kinematic frequencies of the four ball bearings with both rings turning:
 
@@ -68,18 +68,23 @@ def contact_stiffness(params: Params, b: int) -> float:
     return params[f'bearing_{b}.roller_contact_stiffness']
 
 
-def cage_fractions(params: Params, b: int) -> tuple[float, float]:
-    """(k_I, k_II) with d(cage angle) = k_I dPhi_I + k_II dPhi_II, Phi the rotor angles as the
-    drive turns them (magnitudes): the cage turns at (r_i w_inner ring + r_o w_outer ring) /
-    (r_i + r_o), rotor II's rings with the sign of ``drive.outer_direction``."""
+def cage_rate(params: Params, b: int, rate_I: float, rate_II: float) -> float:
+    """The model's rolling law, the one place it is written: bearing b's cage turns at
+    (r_i w_inner ring + r_o w_outer ring) / (r_i + r_o), each ring at the signed rate of the
+    rotor carrying it (rate_I, rate_II: any unit, the cage's comes out in it) or 0 if fixed."""
     ri = params[f'bearing_{b}.inner_race_radius']
     ro = params[f'bearing_{b}.outer_race_radius']
-    share = {'I': 0.0, 'II': 0.0}
+    rate = {'I': rate_I, 'II': rate_II, None: 0.0}
     inner, outer = RINGS[b]
-    share[inner] += ri / (ri + ro)
-    if outer:
-        share[outer] += ro / (ri + ro)
-    return share['I'], _param(params, 'drive.outer_direction', 1) * share['II']
+    return (ri * rate[inner] + ro * rate[outer]) / (ri + ro)
+
+
+def cage_fractions(params: Params, b: int) -> tuple[float, float]:
+    """(k_I, k_II) with d(cage angle) = k_I dPhi_I + k_II dPhi_II, Phi the rotor angles as the
+    drive turns them (magnitudes): ``cage_rate`` per unit rate of each rotor, rotor II's with
+    the sign of ``drive.outer_direction``."""
+    return (cage_rate(params, b, 1.0, 0.0),
+            _param(params, 'drive.outer_direction', 1) * cage_rate(params, b, 0.0, 1.0))
 
 
 def element_force(cb: float, n: float, d: float | np.ndarray) -> float | np.ndarray:
@@ -173,7 +178,7 @@ def bearing_frequencies(params: Params, bearing: int, inner_speed_rad_s: float,
     ri = params[f'bearing_{bearing}.inner_race_radius']
     ro = params[f'bearing_{bearing}.outer_race_radius']
     d_ball, d_m = ro - ri, ri + ro
-    f_c = (ri * f_i + ro * f_o) / (ri + ro)
+    f_c = cage_rate(params, bearing, f_rotor['I'], f_rotor['II'])
     bsf = (d_m / (2 * d_ball)) * (1 - (d_ball / d_m) ** 2) * abs(f_i - f_o)
     return BearingFrequencies(bearing, nb, f_i, f_o, f_c, nb * abs(f_i - f_c),
                               nb * abs(f_o - f_c), bsf, nb * abs(f_c))
