@@ -427,7 +427,7 @@ def _sample_rate(rig_info, stamps, widths):
 # From a bag on disk
 
 
-def _match_topic(available, rel):
+def match_topic(available: Mapping[str, object], rel: str) -> str | None:
     """The logged name of a contract topic (exact, or the unique '<ns>/<rel>' match)."""
     clean = {name.lstrip('/'): name for name in available}
     if rel in clean:
@@ -466,7 +466,7 @@ def load_recording(path: str | os.PathLike, probes: Sequence[str] | None = None,
         available = reader.topics()
         names = {}
         for rel in CONTRACT_TOPICS:
-            hit = _match_topic(available, rel)
+            hit = match_topic(available, rel)
             # A same-named topic of another type is not the rig's (e.g. an IMU's acceleration).
             if hit is not None and _type_matches(getattr(available[hit], 'type', None), rel):
                 names[rel] = hit

@@ -102,8 +102,15 @@ class FullSpectrum(_Lines):
         return self.line(abs(f_hz))[1], self.line(-abs(f_hz))[1]
 
 
-def _segment(n, fs, window, resolution_hz, averages):
-    """nperseg for the asked bin spacing (default: the whole record, one average)."""
+def enbw_hz(window: str, fs: float, nperseg: int) -> float:
+    """Equivalent noise bandwidth (Hz) of ``window`` over segments of ``nperseg`` samples."""
+    return _ENBW_BINS[window] * fs / nperseg
+
+
+def segment_length(n: int, fs: float, window: str, resolution_hz: float | None,
+                   averages: int | None) -> int:
+    """nperseg for the asked bin spacing (default: the whole record, one average); a window
+    that is not known or a record too short for the spacing is refused in one line."""
     if window not in _ENBW_BINS:
         raise AnalysisError(f"unknown window '{window}'; choose one of {', '.join(_ENBW_BINS)}")
     if resolution_hz is None:
@@ -137,13 +144,13 @@ def amplitude_spectrum(x: ArrayLike, fs: float, window: str = 'hann',
     without it one segment spans the record (or ``averages`` equal segments).
     """
     x = np.asarray(x, dtype=float)
-    nperseg = _segment(len(x), fs, window, resolution_hz, averages)
+    nperseg = segment_length(len(x), fs, window, resolution_hz, averages)
     f, p, navg = _welch(x, fs, window, nperseg, two_sided=False)
     amp = np.sqrt(p)
     amp[1:] *= np.sqrt(2.0)           # one-sided power holds rms^2; peak = rms * sqrt(2)
     if nperseg % 2 == 0:
         amp[-1] /= np.sqrt(2.0)       # Nyquist bin is not doubled by welch
-    return Spectrum(f, amp * UM, window, fs / nperseg, _ENBW_BINS[window] * fs / nperseg,
+    return Spectrum(f, amp * UM, window, fs / nperseg, enbw_hz(window, fs, nperseg),
                     nperseg, navg, probe)
 
 
@@ -158,11 +165,11 @@ def full_spectrum(x: ArrayLike, y: ArrayLike, fs: float, window: str = 'hann',
     a + b and |a - b|.
     """
     z = np.asarray(x, dtype=float) + 1j * np.asarray(y, dtype=float)
-    nperseg = _segment(len(z), fs, window, resolution_hz, averages)
+    nperseg = segment_length(len(z), fs, window, resolution_hz, averages)
     f, p, navg = _welch(z, fs, window, nperseg, two_sided=True)
     order = np.argsort(f)
     return FullSpectrum(f[order], np.sqrt(p[order]) * UM, window, fs / nperseg,
-                        _ENBW_BINS[window] * fs / nperseg, nperseg, navg, tuple(probes))
+                        enbw_hz(window, fs, nperseg), nperseg, navg, tuple(probes))
 
 
 def recording_spectrum(rec: Recording, probe: str, **kw: Any) -> Spectrum:

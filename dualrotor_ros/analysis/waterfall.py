@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike
 import scipy.signal as sps
 
 from .errors import AnalysisError
-from .spectra import _ENBW_BINS, _segment
+from .spectra import enbw_hz, segment_length
 from dualrotor_ros.contract.units import UM_PER_M as UM  # display: m -> µm
 from dualrotor_ros.contract.units import rpm_to_hz
 
@@ -71,7 +71,7 @@ def waterfall(x: ArrayLike, fs: float, speed_rpm_of_t: Callable[[np.ndarray], Ar
     n = len(x)
     if resolution_hz is None:
         resolution_hz = fs / max(n // 20, 8)
-    nperseg = _segment(n, fs, window, resolution_hz, None)
+    nperseg = segment_length(n, fs, window, resolution_hz, None)
     noverlap = int(nperseg * overlap)
     if n < 2 * nperseg - noverlap:
         raise AnalysisError(
@@ -89,7 +89,7 @@ def waterfall(x: ArrayLike, fs: float, speed_rpm_of_t: Callable[[np.ndarray], Ar
     amp[:, 1:] *= np.sqrt(2.0)
     t = t_start + tc
     return Waterfall(f, t, np.asarray(speed_rpm_of_t(t), dtype=float), amp * UM, window,
-                     fs / nperseg, _ENBW_BINS[window] * fs / nperseg, probe, rotor)
+                     fs / nperseg, enbw_hz(window, fs, nperseg), probe, rotor)
 
 
 def recording_waterfall(rec: Recording, probe: str, rotor: str = 'inner',

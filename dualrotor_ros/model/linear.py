@@ -43,8 +43,9 @@ def bearing_tangent_stiffness(params: ModelParameters, b: int, delta: np.ndarray
     return K / n_cage
 
 
-def _bearing_kinematics(params):
-    """Rows mapping q to Delta_b (2 x 14 each), from docs/model.md §2."""
+def bearing_kinematics(params: ModelParameters) -> list[np.ndarray]:
+    """Rows mapping q to Delta_b (2 x 14 each) of bearings 1-4, from docs/model.md §2
+    (reference.py's ``deltas`` is its independent twin)."""
     l1, l2, l3, l4, l5 = (params[f'layout.l{i}'] for i in range(1, 6))
 
     def u(first, a):
@@ -59,6 +60,9 @@ def _bearing_kinematics(params):
         return T
 
     return [u(0, -l1) - ped(8), u(0, l2) - ped(10), u(0, -l3) - u(4, l5), u(4, -l4) - ped(12)]
+
+
+_bearing_kinematics = bearing_kinematics    # kept until figures.py moves to the public name
 
 
 @dataclass
@@ -127,7 +131,7 @@ class Linearisation:
 def linearise(params: ModelParameters, n_cage: int = 64) -> Linearisation:
     """Tangent M, K, C at the static equilibrium (docs/model.md §8.2)."""
     q0 = static_equilibrium(params)
-    T = _bearing_kinematics(params)
+    T = bearing_kinematics(params)
     K = np.zeros((L.N_DOF, L.N_DOF))
     kb = []
     for b in range(4):

@@ -13,7 +13,7 @@ module unblocks them once its handler is in (a pending SIGINT then exits quietly
 ends the process by its default action). It uses the C module `_signal`: importing `signal`
 (its enums) is slow enough to leave a window unguarded.
 """
-import _signal as signal
+import _signal as signal    # allowed by name in tests/package/test_compat_private_api.py
 import os
 import sys
 
@@ -22,7 +22,8 @@ NODE_SCRIPTS = frozenset(('rig', 'recorder', 'replay', 'ramp', 'monitor', 'fault
 EXIT_INTERRUPTED = 130
 
 
-def _quiet_exit(signum, frame):
+def quiet_exit(signum: int, frame: object) -> None:
+    """The handler: leave at once with EXIT_INTERRUPTED (nothing is open yet)."""
     os._exit(EXIT_INTERRUPTED)
 
 
@@ -38,7 +39,7 @@ def install() -> bool:
         return False
     installed = signal.getsignal(signal.SIGINT) is signal.default_int_handler
     if installed:   # else someone chose a handler already (e.g. SIG_IGN from a launcher)
-        signal.signal(signal.SIGINT, _quiet_exit)
+        signal.signal(signal.SIGINT, quiet_exit)
     if hasattr(signal, 'pthread_sigmask'):
         signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
     return installed

@@ -87,13 +87,13 @@ def test_too_short_for_resolution(bag):
 
 
 def test_namespaced_topics_are_found_and_ambiguity_is_refused():
-    from dualrotor_ros.analysis.recording import _match_topic
-    assert _match_topic({'/rig/displacement': 0, '/rig/displacement/preview': 0},
-                        'displacement') == '/rig/displacement'
-    assert _match_topic({'/rig/inner/keyphasor': 0}, 'inner/keyphasor') == '/rig/inner/keyphasor'
-    assert _match_topic({'/rig/outer/keyphasor': 0}, 'inner/keyphasor') is None
+    from dualrotor_ros.analysis.recording import match_topic
+    assert match_topic({'/rig/displacement': 0, '/rig/displacement/preview': 0},
+                       'displacement') == '/rig/displacement'
+    assert match_topic({'/rig/inner/keyphasor': 0}, 'inner/keyphasor') == '/rig/inner/keyphasor'
+    assert match_topic({'/rig/outer/keyphasor': 0}, 'inner/keyphasor') is None
     with pytest.raises(AnalysisError, match="several 'displacement' topics"):
-        _match_topic({'/a/displacement': 0, '/b/displacement': 0}, 'displacement')
+        match_topic({'/a/displacement': 0, '/b/displacement': 0}, 'displacement')
 
 
 # -- the optional acceleration and faults topics ---------------------------------------------

@@ -186,7 +186,7 @@ def test_the_launch_guard_only_acts_in_a_node_script():
     assert launch_guard.is_node_script('/work/.venv/bin/rig')
     assert launch_guard.is_node_script('dualrotor_ros/nodes/recorder.py')
     assert not launch_guard.is_node_script('/usr/bin/pytest')
-    assert signal.getsignal(signal.SIGINT) is not launch_guard._quiet_exit   # not in pytest
+    assert signal.getsignal(signal.SIGINT) is not launch_guard.quiet_exit   # not in pytest
 
 
 def test_rcl_error_text_is_one_line():

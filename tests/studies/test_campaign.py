@@ -259,7 +259,7 @@ def test_the_example_spec_is_valid_and_its_committed_index_matches_it():
     with open(path, newline='') as f:
         rows = list(csv.DictReader(f))
     assert [r['run_id'] for r in rows] == [r['run_id'] for r in runs]
-    assert all(C._same_run(row, run) for row, run in zip(rows, runs))
+    assert all(C.same_run(row, run) for row, run in zip(rows, runs))
     assert all(r['status'] == 'ok' and len(r['sha256']) == 64 for r in rows)
 
 

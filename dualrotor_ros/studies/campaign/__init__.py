@@ -29,14 +29,15 @@ from pathlib import Path
 
 from dualrotor_ros.contract.units import S_PER_H
 
-from .index import _same_run, append_row, read_index, write_index
+from .index import append_row, read_index, same_run, write_index
 from .runs import bag_digest, check_run, fault_changes, run_one, run_overrides
 from .spec import (COLUMNS, FACTORS, FAULT_KINDS, INDEX, LOCATIONS, SPEC_COPY, Campaign,
                    CampaignError, load_spec, parse_spec)
 
 __all__ = ['COLUMNS', 'FACTORS', 'FAULT_KINDS', 'INDEX', 'LOCATIONS', 'Campaign', 'CampaignError',
            'bag_digest', 'check_run', 'fault_changes', 'load_spec', 'main', 'parse_spec',
-           'prepare', 'read_index', 'run_campaign', 'run_one', 'run_overrides', 'write_index']
+           'prepare', 'read_index', 'run_campaign', 'run_one', 'run_overrides', 'same_run',
+           'write_index']
 
 
 def prepare(campaign: Campaign, out: str | os.PathLike) -> tuple[list[dict], list[dict]]:
@@ -64,7 +65,7 @@ def prepare(campaign: Campaign, out: str | os.PathLike) -> tuple[list[dict], lis
     for rid, row in rows.items():
         run = by_id.get(rid)
         has_bag = row['bag'] == '' or (out / row['bag']).is_dir()
-        if run is not None and _same_run(row, run) and has_bag:
+        if run is not None and same_run(row, run) and has_bag:
             keep[rid] = row
     if len(keep) != len(rows) or (index.exists() and not index.read_text().endswith('\n')):
         write_index(index, keep.values())

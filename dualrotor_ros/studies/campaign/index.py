@@ -61,6 +61,6 @@ def write_index(path: str | os.PathLike, rows: Iterable[Mapping]) -> None:
     os.replace(tmp, path)
 
 
-def _same_run(row, run):
+def same_run(row: Mapping[str, str], run: Mapping) -> bool:
     """An index row describes this run: the same factors, as the CSV writer spells them."""
     return all(row.get(k) == str(run[k]) for k in ('label', 'group') + tuple(FACTORS))
