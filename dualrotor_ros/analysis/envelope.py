@@ -26,6 +26,7 @@ import scipy.signal as sps
 
 from ..model.bearing import BEARINGS, LINE_LABELS, all_bearing_frequencies
 from .errors import AnalysisError
+from .spectra import enbw_hz
 from dualrotor_ros.contract.units import RAD_PER_TURN, UM_PER_M, rpm_to_rad_s
 
 if TYPE_CHECKING:
@@ -263,8 +264,9 @@ def envelope_spectrum(x: ArrayLike, fs: float, band_hz: tuple[float, float] | No
                      detrend='constant', scaling='spectrum')
     amp = np.sqrt(2.0 * p)
     averages = 1 + max(n - nperseg, 0) // (nperseg - nperseg // 2)
-    spec = EnvelopeSpectrum(channel, unit, f, amp, (lo, hi), fs / nperseg, 1.5 * fs / nperseg,
-                            averages, list(markers), tuple(speeds_hz))
+    spec = EnvelopeSpectrum(channel, unit, f, amp, (lo, hi), fs / nperseg,
+                            enbw_hz('hann', fs, nperseg), averages, list(markers),
+                            tuple(speeds_hz))
     for m in spec.markers:
         spec.check(m)
     return spec
