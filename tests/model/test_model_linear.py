@@ -43,7 +43,6 @@ def test_damped_modes_at_operating_speed(lin):
     assert rotor.min() > 0.035 and rotor.max() < 0.095
 
 
-
 # Distinct lever arms (the default has l4 = l5) so that a swapped arm cannot pass.
 SKEWED_ARMS = {'layout.l1': 0.47, 'layout.l2': 0.31, 'layout.l3': 0.09, 'layout.l4': 0.13,
                'layout.l5': 0.17}
