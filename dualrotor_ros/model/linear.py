@@ -62,9 +62,6 @@ def bearing_kinematics(params: ModelParameters) -> list[np.ndarray]:
     return [u(0, -l1) - ped(8), u(0, l2) - ped(10), u(0, -l3) - u(4, l5), u(4, -l4) - ped(12)]
 
 
-_bearing_kinematics = bearing_kinematics    # kept until figures.py moves to the public name
-
-
 @dataclass
 class Linearisation:
     M: np.ndarray

@@ -40,8 +40,6 @@ WHITE_BOX = {
     # Internals on purpose: the installed library and its ctypes structure against a freshly
     # built one.
     'tests/model/test_model_kernel_build.py': {'_LIB', '_Block'},
-    # Kept until figures.py moves to linear.bearing_kinematics (then remove the alias there).
-    'dualrotor_ros/studies/reproduce/figures.py': {'_bearing_kinematics'},
 }
 
 

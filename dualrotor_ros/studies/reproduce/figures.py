@@ -19,7 +19,7 @@ from dualrotor_ros.analysis.waterfall import waterfall
 from dualrotor_ros.analysis.poincare import equivalent_period
 from dualrotor_ros.contract.units import M_PER_UM, NM_PER_M, RAD_PER_TURN, RPM_PER_RAD_S, rpm_to_hz
 from dualrotor_ros.model import load_parameters
-from dualrotor_ros.model.linear import _bearing_kinematics, linearise
+from dualrotor_ros.model.linear import bearing_kinematics, linearise
 
 from ..sweep import plot_bifurcation, row_key
 from ..sweep.runners import forcing_commensurate
@@ -53,7 +53,7 @@ def figs_4_5(model: str, out: Path,
     f_i, f_ii = (params[f'drive.{r}_speed'] / RAD_PER_TURN for r in ('inner', 'outer'))
     vcb = vc_hz(params)
     vc = {'VC 1/2': vcb[1], 'VC 3': vcb[3], 'VC 4': vcb[4], '1X I': f_i, '1X II': f_ii}
-    delta = [T @ q_long.T for T in _bearing_kinematics(params)]
+    delta = [T @ q_long.T for T in bearing_kinematics(params)]
     commensurate = forcing_commensurate(params)
     # Default geometry: the 6 s window is 2 T_eq and every line is on a bin (boxcar exact).
     # Real geometry: lines off the bins; a Hann window over the long record.

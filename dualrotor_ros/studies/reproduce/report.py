@@ -61,7 +61,10 @@ def write_report(out: Path, quick: bool, settings: Mapping, results: dict,
         'overlay (docs/model.md, "paper_fit overlay": φ_II = π, support β 0.06, c = 620 N s/m); '
         '**realistic** = default with SKF 6205 (bearings 1-3) and 6203 (bearing 4) race radii '
         'and ball counts, so the VC and ball-pass frequencies are incommensurate with the '
-        'shaft speeds (config/scenarios.yaml). The paper\'s equations and tables did not '
+        'shaft speeds (config/scenarios.yaml); **identified** = the realistic geometry with '
+        'the one overlay that `dualrotor identify` found for the clearance routes of bearings '
+        '1-4 together (docs/identification.md: the search, its landscape and the conflicts it '
+        'leaves). The paper\'s equations and tables did not '
         'survive (docs/model.md §0, §11): its claims are qualitative targets, and every '
         'verdict below follows the stated rule from this run\'s numbers.\n')
     add('Amplitude convention everywhere in this report and its figures: **zero-to-peak** '
@@ -117,9 +120,12 @@ def write_report(out: Path, quick: bool, settings: Mapping, results: dict,
         'the onset; the laminar lengths scattered, coefficient of variation at least 0.25, as '
         'chaotic reinjection scatters them and a torus does not; a clearance whose repeat '
         'error still falls tenfold over its record is converging to an orbit and left out), '
-        'a periodic response = '
-        f'non-repeat over one T_eq below {RULES["nonrepeat_periodic"]:g}, growth = a factor '
-        f'{RULES["order_growth"]:g}, a bend = the peak moving by {RULES["bend_rpm"]:g} r/min.\n')
+        'a periodic response (Figs 4-5) = a closed orbit: non-closure over the period of the '
+        'VC line that drives the rotor (rotor I: bearings 1/2; rotor II: bearings 3 and 4, and '
+        f'T_eq) below {RULES["nonrepeat_periodic"]:g}, growth = a factor '
+        f'{RULES["order_growth"]:g} (Fig 6: the tracked VC and combination lines, median above '
+        '9000 over median below 3000 r/min), a bend = the peak moving by '
+        f'{RULES["bend_rpm"]:g} r/min.\n')
     add('### Where the reconstruction and the paper disagree\n')
     for line in results['disagreements']:
         add(f'* {line}')
