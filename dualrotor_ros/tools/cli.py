@@ -24,6 +24,7 @@ SUBCOMMANDS = {
     'analyze': ('dualrotor_ros.analysis.cli', 'analyse a recording (orbits, spectra, ...)'),
     'sweep': ('dualrotor_ros.studies.sweep', 'bifurcation, 2-D map and resonance sweeps'),
     'reproduce': ('dualrotor_ros.studies.reproduce', "regenerate the paper's figures"),
+    'identify': ('dualrotor_ros.studies.identify', "search one overlay for the paper's routes"),
     'campaign': ('dualrotor_ros.studies.campaign', 'many labelled fault runs from a spec'),
     'fleet': ('dualrotor_ros.tools.fleet', 'N rigs on one ROS graph, one namespace each'),
 }
