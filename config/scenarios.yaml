@@ -48,6 +48,23 @@ scenarios:
           bearing_3.n_balls: 9, bearing_3.inner_race_radius: 0.01555,
           bearing_3.outer_race_radius: 0.02349, bearing_4.n_balls: 8,
           bearing_4.inner_race_radius: 0.010875, bearing_4.outer_race_radius: 0.017625}
+  # The one overlay on the realistic geometry found by `dualrotor identify` for the paper's
+  # clearance routes of bearings 1-4 together (docs/identification.md).
+  identified:
+    description: >-
+      realistic geometry with the overlay found by `dualrotor identify` (candidate l50e612c2):
+      c = 530.58 N s/m, support beta 0.034045, phi_II = 6.01286 rad, e = 25 um, C_b x 0.5
+    set: {bearing_1.n_balls: 9, bearing_1.inner_race_radius: 0.01555,
+          bearing_1.outer_race_radius: 0.02349, bearing_2.n_balls: 9,
+          bearing_2.inner_race_radius: 0.01555, bearing_2.outer_race_radius: 0.02349,
+          bearing_3.n_balls: 9, bearing_3.inner_race_radius: 0.01555,
+          bearing_3.outer_race_radius: 0.02349, bearing_4.n_balls: 8,
+          bearing_4.inner_race_radius: 0.010875, bearing_4.outer_race_radius: 0.017625,
+          pedestal_1.damping: 530.58, pedestal_2.damping: 530.58, pedestal_4.damping: 530.58,
+          support_beta: 0.034045, rotor_outer.eccentric_angle: 6.01286,
+          rotor_inner.eccentricity: 2.5e-05, rotor_outer.eccentricity: 2.5e-05,
+          bearing_1.contact_stiffness: 5.3e+09, bearing_2.contact_stiffness: 5.3e+09,
+          bearing_3.contact_stiffness: 5.3e+09, bearing_4.contact_stiffness: 5.3e+09}
   # S2 as a monitoring system sees it: typical figures of API 670-style eddy-current probe
   # systems and industrial piezo accelerometers, with their sources in docs/instruments.md.
   S2-instruments:
@@ -94,4 +111,15 @@ sweeps:
     step: 0.3e-6
     inner_speed: {start: 628.3185307179587, stop: 1256.6370614359173,    # 6000-12000 r/min
                   step: 25.132741228718345}                               # 240 r/min
+    speed_ratio: 1.2
+  # The map of the identified set: 60 clearances x 60 inner speeds (6100-12000 r/min in
+  # 100 r/min steps, 10000 r/min among them), outer at 1.2x.
+  map-identified:
+    scenario: identified
+    parameter: bearing_3.clearance
+    start: 0.1e-6
+    stop: 6.0e-6
+    step: 0.1e-6
+    inner_speed: {start: 638.7905062299245, stop: 1256.6370614359173,    # 6100-12000 r/min
+                  step: 10.471975511965976}                               # 100 r/min
     speed_ratio: 1.2

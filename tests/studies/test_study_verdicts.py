@@ -88,11 +88,12 @@ def test_from_data_refuses_bad_arguments(tmp_path, capsys):
 def test_previous_report_gives_what_a_re_derived_report_carried(tmp_path):
     cell = '**partly reproduced**: VC lines: yes'
     row = '| default 100/120 r/min: y_I at 1.667 Hz (µm) | 0.0141 | 0.014 ± 5 % (pass) |'
-    first = ('| Figs 4-5 | text | ' + ' | '.join([cell] * 3) + ' |\n' + row + '\n'
+    first = ('| Figs 4-5 | text | ' + ' | '.join([cell] * len(R.MODELS)) + ' |\n' + row + '\n'
              '## Provenance\n\nHow the tables were made.\n')
     (tmp_path / 'REPORT.md').write_text(first)
     once = R.previous_report(tmp_path / 'REPORT.md')
-    again_text = ('| Figs 4-5 | text | ' + ' | '.join([cell + R.CARRIED_CELL] * 3) + ' |\n'
+    again_text = ('| Figs 4-5 | text | '
+                  + ' | '.join([cell + R.CARRIED_CELL] * len(R.MODELS)) + ' |\n'
                   + row.rstrip(' |') + R.CARRIED_ROW + '\n## Provenance\n\nRe-derived.\n\n'
                   + R.PREVIOUS_ACCOUNT + '\n\nHow the tables were made.\n')
     (tmp_path / 'REPORT.md').write_text(again_text)

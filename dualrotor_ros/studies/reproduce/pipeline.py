@@ -197,17 +197,22 @@ def reproduce(out: str | os.PathLike, quick: bool = False, jobs: int | None = No
         kinds = plot_map(rows, path, title=map_title(mspec))[1]
         n_run = sum(r['run_s'] or 0 for r in rows)
         n_firm = sum(r['confidence'] == 'firm' for r in rows)
+        two = mspec.check_transient
         results['map'] = {
             'file': path.name, 'csv': Path(paths[mspec.name][0]).name,
+            'firm': n_firm, 'points': len(rows),
             'text': (f'{mspec.scenario}, {len(mspec.values)} clearances × {len(mspec.speeds)} '
                      f'inner speeds ({len(rows)} points, each from its own static equilibrium, '
-                     f'{mspec.transient_teq} T_eq dropped, {mspec.points} returns, no λ: class '
-                     f'from the returns, the contraction test and the 0-1 test). Counts: '
-                     + ', '.join(f'{k} {v}' for k, v in kinds.items() if v)
-                     + f'; firm {n_firm} of {len(rows)} (one window and no λ per point), so '
-                     f'the map illustrates and decides no verdict. Compute: '
-                     f'{n_run / S_PER_MIN:.1f} '
-                     f'core-min; run inside the sweep pool ({jobs} workers).')}
+                     f'{mspec.transient_teq} T_eq dropped, {mspec.points} returns'
+                     + (f', then window B after {2 * mspec.transient_teq} T_eq, λ per point: '
+                        'the classes and firm rules of the S2 sweeps' if two else
+                        ', no λ: class from the returns, the contraction test and the 0-1 test')
+                     + '). Counts: ' + ', '.join(f'{k} {v}' for k, v in kinds.items() if v)
+                     + f'; **firm {n_firm} of {len(rows)} ({n_firm / max(len(rows), 1):.0%})**'
+                     + ('' if two else ' (one window and no λ per point), so the map '
+                        'illustrates and decides no verdict')
+                     + f'. Compute: {n_run / S_PER_MIN:.1f} core-min (the rows\' run times; '
+                     f'{n_run / S_PER_MIN / 2:.1f} min on 2 cores).')}
     results['data_commits'] = row_commits(data)
     results['disagreements'] = disagreements(results)
     results['completeness'] = complete
@@ -252,8 +257,9 @@ def reproduce(out: str | os.PathLike, quick: bool = False, jobs: int | None = No
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(
         prog='dualrotor reproduce',
-        description="Regenerate the paper's figures (default, paper_fit and realistic models), "
-                    'the verdict per claim (REPORT.md) and the data (<out>/data, resumable).')
+        description="Regenerate the paper's figures (default, paper_fit, realistic and identified "
+                    'models), the verdict per claim (REPORT.md) and the data (<out>/data, '
+                    'resumable).')
     p.add_argument('--quick', action='store_true',
                    help='coarse grids and short transients (a few minutes on 2 cores)')
     p.add_argument('--out', help='output directory (the repository keeps its copy in '

@@ -15,7 +15,7 @@ from scipy.interpolate import CubicSpline
 
 from dualrotor_ros.contract.units import M_PER_UM, RAD_PER_TURN
 from dualrotor_ros.model.bearing import bearing_frequencies
-from dualrotor_ros.model import Simulator, load_parameters
+from dualrotor_ros.model import Simulator, load_parameters, load_scenarios
 
 from ..sweep import point_params, refined_grid, spec_from_named
 from .data import intermittency_path, model_overrides, read_intermittency, write_intermittency
@@ -177,15 +177,19 @@ def s3_specs(model: str, settings: Mapping) -> list[SweepSpec]:
         lo, hi = named.values[0], named.values[-1]
         n = int(round((hi - lo) / step))
         values = tuple(lo + i * step for i in range(n + 1))
+        # The S3 scenario's own keys (the unbalance it removes) win over the model's.
+        own = load_scenarios()[0][name]['set']
+        over = {k: v for k, v in model_overrides(model).items() if k not in own}
         specs.append(replace(named, values=values, support_betas=betas, hold_revs=hold,
-                             overrides=model_overrides(model), name=f'{model}_{name}'))
+                             overrides=over, name=f'{model}_{name}'))
     return specs
 
 
 def map_spec(settings: Mapping) -> SweepSpec:
     spec = spec_from_named(settings['map'], dt=settings['dt'],
                            transient_teq=settings['map_transient_teq'],
-                           points=settings['map_points'], check_transient=False)
+                           points=settings['map_points'],
+                           check_transient=settings['map_check_transient'])
     if settings['map_grid']:
         (c0, c1, cs), (w0, w1, ws) = settings['map_grid']
         n_c, n_w = int(round((c1 - c0) / cs)), int(round((w1 - w0) / ws))

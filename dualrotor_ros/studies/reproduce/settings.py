@@ -5,11 +5,13 @@ from dualrotor_ros.contract.units import RAD_S_PER_RPM, UM_PER_M
 
 UM = UM_PER_M
 RPM = RAD_S_PER_RPM
-MODELS = ('default', 'paper_fit', 'realistic')
-SCENARIO = {'default': 'S2', 'paper_fit': 'paper_fit', 'realistic': 'realistic'}
-S2_BEARINGS = {'default': (1, 2, 3, 4), 'paper_fit': (1, 2, 3, 4), 'realistic': (1, 2)}
-S3_MODELS = ('default', 'paper_fit')
-INTERMITTENCY_MODELS = ('default', 'paper_fit')
+MODELS = ('default', 'paper_fit', 'realistic', 'identified')
+SCENARIO = {'default': 'S2', 'paper_fit': 'paper_fit', 'realistic': 'realistic',
+            'identified': 'identified'}
+S2_BEARINGS = {'default': (1, 2, 3, 4), 'paper_fit': (1, 2, 3, 4), 'realistic': (1, 2),
+               'identified': (1, 2, 3, 4)}
+S3_MODELS = ('default', 'paper_fit', 'identified')
+INTERMITTENCY_MODELS = ('default', 'paper_fit', 'identified')
 REFERENCE_RUN = {'default': 'default_fine', 'paper_fit': 'A_c620_fine'}
 FIG_NAMES = {1: ('fig07a', 'fig08'), 2: ('fig07b', 'fig09'), 3: ('fig12a', 'fig13'),
              4: ('fig12b', 'fig14')}
@@ -31,8 +33,11 @@ FULL = {'dt': 1e-5, 'transient_teq': 80, 'points': 50, 'check_transient': True,
         # of "the second critical, not the first" resolved in 0.01 steps.
         's3o_step_rpm': 60.0, 's3o_hold_revs': 200,
         's3o_betas': (0.0, 0.02, 0.03, 0.04, 0.05, 0.06, 0.07, 0.08, 0.1),
-        'waterfall_hz': 4.0, 'map': 'map-b3', 'map_grid': None, 'map_transient_teq': 40,
-        'map_points': 40, 's1_long_s': 90.0, 'section_teq': 100,
+        'waterfall_hz': 4.0,
+        # The map of the identified set: each point as the S2 static starts (two windows, λ),
+        # so its points can be firm.
+        'map': 'map-identified', 'map_grid': None, 'map_transient_teq': 80, 'map_points': 50,
+        'map_check_transient': True, 's1_long_s': 90.0, 'section_teq': 100,
         'intermittency_um': tuple(round(2.0 + 0.1 * i, 1) for i in range(16)),
         'intermittency_returns': 2000,
         # Second pass: static starts still settling (base-difference rms of window B's second
@@ -41,7 +46,8 @@ FULL = {'dt': 1e-5, 'transient_teq': 80, 'points': 50, 'check_transient': True,
         # branches (default 2-4: near-P1 at 0-1.8 µm down, P~ at 22.8-23.2 µm) and of the
         # paper's 20 µm window (bearing 2 of each model).
         'settle_ratio': 0.85, 'settle_teq': 320,
-        'long_branches': {'default': (2, 3, 4), 'paper_fit': (2,), 'realistic': (2,)},
+        'long_branches': {'default': (2, 3, 4), 'paper_fit': (2,), 'realistic': (2,),
+                          'identified': (2,)},
         'branch_teq': 200,
         'branch_points': 80}
 
