@@ -112,3 +112,18 @@ def test_the_route_score_rewards_a_route_not_one_class_everywhere():
     assert identify.route_score('d3', torus, parts) == pytest.approx(1.0)
     # through QP from 2 to 3.5 µm: the three QP points of 2.5-3.5 µm take "directly" away
     assert identify.route_score('d3', via_qp, parts) == pytest.approx(2.0)
+
+
+def test_the_identified_scenario_is_the_committed_search_winner():
+    import os
+    import re
+    from dualrotor_ros.model import load_parameters
+    here = os.path.join(os.path.dirname(__file__), '..', '..', 'docs', 'identification')
+    winner = re.search(r'Winner \*\*(\w+)\*\*', open(os.path.join(here, 'summary.md')).read())[1]
+    row = next(r for r in identify.read_search(os.path.join(here, 'search.csv'))
+               if r['candidate'] == winner)
+    ov = identify.overrides_of({d.name: row[d.name] for d in identify.SPACE},
+                               identify.base_values())
+    want = load_parameters('realistic', ov).as_dict()
+    got = load_parameters('identified').as_dict()
+    assert {k for k in want if want[k] != pytest.approx(got[k], rel=1e-5)} == set()
