@@ -171,3 +171,13 @@ def test_a_fraction_the_weak_points_could_make_is_undecided_and_one_they_cannot_
     rows = _rows([(16, 'P1', 1, 'P1'), (1, 'QP*', None, 'weak'), (3, 'P2', 2, 'Pn'),
                   (81, 'C', None, 'C')])
     assert R.claim_b(rows)[0][0][1] is False
+
+
+def test_intermittency_without_series_past_the_onset_is_undecided_not_no():
+    from dualrotor_ros.studies.reproduce.claims import intermittency_part, intermittency_result
+    series = {c: np.zeros((50, 2)) for c in (2.0, 2.5, 3.0, 3.5)}
+    # the series end at 3.5 µm, the onset is at 3.85 µm: nothing to test, so undecided
+    text, ok, exclusive = intermittency_part(intermittency_result(series, 3.85))
+    assert ok is None and not exclusive and 'they end at 3.5 µm' in text
+    # no loss of periodic motion at all: the route is not there, so "no"
+    assert intermittency_part(intermittency_result(series, None))[1] is False

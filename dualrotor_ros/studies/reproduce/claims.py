@@ -51,14 +51,20 @@ def intermittency_onset(rows: Sequence[dict]) -> float | None:
     return 0.5 * (rs[i]['value_display'] + rs[i + 1]['value_display'])
 
 
+class MissingSeries(str):
+    """Why the intermittency test could not run for want of data (the part is undecided)."""
+
+
 def intermittency_result(series: Mapping[float, np.ndarray],
                          onset: float | None) -> Intermittency | str:
-    """analysis.chaos.intermittency on the (x_I, y_I) series in µm, or why not (a string)."""
+    """analysis.chaos.intermittency on the (x_I, y_I) series in µm, or why not (a string; a
+    MissingSeries when the recorded series do not reach past the onset)."""
     if onset is None:
         return 'no loss of periodic motion near 2 µm in the bifurcation data'
     past = {c: x * UM for c, x in series.items() if c > onset}
     if not past:
-        return f'no recorded series past the onset {onset:g} µm'
+        return MissingSeries(f'no recorded series past the onset {onset:g} µm '
+                             f'(they end at {max(series, default=0.0):g} µm)')
     return intermittency(past, onset)
 
 
@@ -259,6 +265,8 @@ def intermittency_part(res: Intermittency | str | None) -> Part:
     """Type-I intermittency: analysis.chaos.intermittency on the recorded return series."""
     if res is None:
         return ('intermittency: no return series past the onset in the data', None, False)
+    if isinstance(res, MissingSeries):
+        return (f'intermittency: {res}', None, False)
     if isinstance(res, str):
         return (f'intermittency: {res}', False, False)
     n = len(res.distance)
