@@ -235,14 +235,17 @@ def reproduce(out: str | os.PathLike, quick: bool = False, jobs: int | None = No
             f'verdicts and S1 checks (they use no motion class) and the figures that need runs '
             f'(S1, run-up, Poincaré sections, orbits). Redrawn from the tables: bifurcation '
             f'diagrams, resonance curves, the map'
-            + (', the intermittency figures' if len(missing) < 4 else '') + '. '
+            + (', the intermittency figures' if len(missing) < len(int_files) else '') + '. '
             + (f'The intermittency series (`data/intermittency_*.csv.gz`, '
                f'{settings["intermittency_returns"]} '
                f'returns every T_eq after {settings["transient_teq"]} T_eq from the static '
                f'equilibrium, at {settings["intermittency_um"][0]:g}-'
-               f'{settings["intermittency_um"][-1]:g} µm) were recorded by a full run or '
+               f'{settings["intermittency_um"][-1]:g} µm'
+               + ''.join(f'; {m} bearing {b} at {g[0]:g}-{g[-1]:g} µm'
+                         for (m, b), g in settings['intermittency_um_by'].items())
+               + ') were recorded by a full run or '
                f'`--record-intermittency` and committed in {int_commit} ({int_subject}). '
-               if len(missing) < 4 else '')
+               if len(missing) < len(int_files) else '')
             + (f'No intermittency series in data/ for {", ".join(missing)}: those parts are '
                f'undecided (`dualrotor reproduce --from-data --record-intermittency` runs '
                f'them). ' if missing else '')

@@ -250,13 +250,15 @@ def intermittency_series(settings: Mapping, data: str | os.PathLike, jobs: int,
     read what data/ holds."""
     keys = [(m, b) for m in INTERMITTENCY_MODELS for b in (3, 4)]
     if run:
+        grid = {k: settings['intermittency_um_by'].get(k, settings['intermittency_um'])
+                for k in keys}
         tasks = [(SCENARIO[m], f'bearing_{b}.clearance', c * M_PER_UM, settings['dt'],
                   settings['transient_teq'], settings['intermittency_returns'])
-                 for m, b in keys for c in settings['intermittency_um']]
+                 for m, b in keys for c in grid[(m, b)]]
         done = iter(pool_map(intermittency_run, tasks, jobs))
-        out = {k: {c: next(done) for c in settings['intermittency_um']} for k in keys}
+        out = {k: {c: next(done) for c in grid[k]} for k in keys}
         data.mkdir(parents=True, exist_ok=True)
         for (m, b), series in out.items():
             write_intermittency(intermittency_path(data, m, b), series)
-        return out
+        # Read back: a fresh run and --from-data then judge the very same (stored) numbers.
     return {(m, b): read_intermittency(intermittency_path(data, m, b)) for m, b in keys}

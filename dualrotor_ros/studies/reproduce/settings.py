@@ -39,6 +39,10 @@ FULL = {'dt': 1e-5, 'transient_teq': 80, 'points': 50, 'check_transient': True,
         'map': 'map-identified', 'map_grid': None, 'map_transient_teq': 80, 'map_points': 50,
         'map_check_transient': True, 's1_long_s': 90.0, 'section_teq': 100,
         'intermittency_um': tuple(round(2.0 + 0.1 * i, 1) for i in range(16)),
+        # Where a bearing loses periodic motion above that range (identified bearing 4, at
+        # 3.85 µm), its series span the 1.5 µm past the onset instead.
+        'intermittency_um_by': {('identified', 4): tuple(round(3.6 + 0.1 * i, 1)
+                                                         for i in range(19))},
         'intermittency_returns': 2000,
         # Second pass: static starts still settling (base-difference rms of window B's second
         # half below 0.85 of its first) run again with 4x the transient; continuation with
@@ -59,6 +63,7 @@ QUICK = dict(FULL, transient_teq=60, points=50, continuation_teq=25, continuatio
              s3o_step_rpm=240.0, s3o_hold_revs=40, s3o_betas=(0.02, 0.05),
              map_grid=((1.0, 9.0, 2.0), (8000.0, 12000.0, 1000.0)), map_transient_teq=40,
              map_points=50, s1_long_s=30.0, section_teq=60, intermittency_um=(2.0, 3.0),
+             intermittency_um_by={},
              intermittency_returns=300, settle_teq=120, long_branches={})
 
 
