@@ -33,9 +33,9 @@ COMMITTED_REPORT = os.path.join(REPO, 'docs', 'results', 'REPORT.md')
 # two quick betas 0.02 and 0.05, 200 r/min steps). Not decided by them: the clearance claims
 # (thresholds within 0.5 µm and runs of 3 QP points need the full 0.1 µm steps, the quick ones
 # are 2 µm), Fig 18 (the full run finds first-critical jumps only at beta 0.05-0.1 in a
-# 5280-5640 r/min band the quick grid steps over) and Fig 6 (its "little change in rotor II"
-# part moves with the quick run-up's 8 Hz waterfall: paper_fit read "partly" in full, "not"
-# in a quick run of 6566bdb).
+# 5280-5640 r/min band the quick grid steps over) and Fig 6 (on the default geometry the
+# quick run-up ramps at 200 rad/s^2 against the full run's 50, and the tracked sums move with
+# it; on real bearing geometry both run the regime's 5 rad/s^2).
 DECIDED_BY_QUICK = ('Figs 4-5', 'Fig 17')
 VERDICT_CELL = re.compile(r'\*\*(' + '|'.join(sorted(reproduce.VERDICTS, key=len, reverse=True))
                           + r')\*\*')
