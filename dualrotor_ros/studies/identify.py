@@ -28,10 +28,11 @@ from typing import Any
 
 import numpy as np
 
-from dualrotor_ros.contract.units import M_PER_UM, RAD_S_PER_RPM, S_PER_MIN
+from dualrotor_ros.contract.units import M_PER_UM, RAD_PER_TURN, S_PER_MIN
 from dualrotor_ros.model import ParameterError, load_parameters
 
-from .reproduce.claims import claim_b, claim_c, claim_d, longest_run, static_rows, verdict
+from .reproduce.claims import (claim_b, claim_c, claim_d, fraction, longest_run, select,
+                               static_rows, verdict)
 from .reproduce.settings import FULL, RULES
 from .sweep import SweepSpec, read_rows, refined_grid, run_sweeps, spec_from_named
 
@@ -49,6 +50,7 @@ class Dimension:
     high: float
     log: bool = False
     scale_of_base: bool = False     # the value multiplies each key's base value
+    wraps: bool = False             # an angle: steps past an end come in at the other
 
     def value(self, u: float) -> float:
         """The value at u in [0, 1] of the range."""
@@ -56,13 +58,20 @@ class Dimension:
             return float(self.low * (self.high / self.low) ** u)
         return float(self.low + (self.high - self.low) * u)
 
+    def unit(self, v: float) -> float:
+        """The inverse of value: where v lies in [0, 1] of the range."""
+        if self.log:
+            return math.log(v / self.low) / math.log(self.high / self.low)
+        return (v - self.low) / (self.high - self.low)
+
 
 SPACE = (
     Dimension('pedestal_damping_Ns_per_m',
               ('pedestal_1.damping', 'pedestal_2.damping', 'pedestal_4.damping'),
               250.0, 2500.0, log=True),
     Dimension('support_beta', ('support_beta',), 0.0, 0.1),
-    Dimension('outer_unbalance_angle_rad', ('rotor_outer.eccentric_angle',), 0.0, TWO_PI),
+    Dimension('outer_unbalance_angle_rad', ('rotor_outer.eccentric_angle',), 0.0, TWO_PI,
+              wraps=True),
     Dimension('unbalance_scale', ('rotor_inner.eccentricity', 'rotor_outer.eccentricity'),
               0.5, 2.0, log=True, scale_of_base=True),
     Dimension('contact_stiffness_scale',
@@ -82,14 +91,19 @@ PART_NAMES = {'b': ('b1 P1 below 2 µm', 'b1 onset at 2 µm', 'b1 QP stage',
               'd3': ('b3 P1 up to 2 µm', 'b3 chaos above 3.5 µm', 'b3 directly'),
               'd4': ('b4 P1 up to 2 µm', 'b4 chaos above 3.5 µm', 'b4 directly')}
 SPEED_CHANGE = 0.03
-S2_RPM = (10000.0, 12000.0)
 
 
 def speed_factor_near(factor: float, dt: float) -> float:
     """The speed factor nearest ``factor`` whose inner-rotor turn is a whole number of ``dt``
     steps (the sweeps need T_eq and every turn on whole-nanosecond steps)."""
-    turn = S_PER_MIN / S2_RPM[0]
+    turn = RAD_PER_TURN / base_speeds()[0]
     return turn / (round(turn / factor / dt) * dt)
+
+
+def base_speeds() -> tuple[float, float]:
+    """(inner, outer) drive speeds of the base scenario, rad/s."""
+    p = load_parameters(BASE_SCENARIO)
+    return p['drive.inner_speed'], p['drive.outer_speed']
 
 
 def base_values() -> dict[str, float]:
@@ -122,7 +136,7 @@ def local_stage(best_u: Sequence[np.ndarray], n: int, seed: int,
         c = np.asarray(best_u[i % len(best_u)], float)
         u = c + rng.normal(0.0, radius, size=len(c))
         for j, d in enumerate(SPACE):
-            u[j] = u[j] % 1.0 if d.name.endswith('angle_rad') else min(max(u[j], 0.0), 1.0)
+            u[j] = u[j] % 1.0 if d.wraps else min(max(u[j], 0.0), 1.0)
         out.append(u)
     return np.asarray(out)
 
@@ -132,8 +146,9 @@ def candidate_specs(name: str, overrides: Mapping[str, float],
     """The four coarse static-start sweeps of one candidate, as the reproduction runs them."""
     ov = dict(overrides)
     if speed_factor != 1.0:
-        ov['drive.inner_speed'] = S2_RPM[0] * speed_factor * RAD_S_PER_RPM
-        ov['drive.outer_speed'] = S2_RPM[1] * speed_factor * RAD_S_PER_RPM
+        w_i, w_ii = base_speeds()
+        ov['drive.inner_speed'] = w_i * speed_factor
+        ov['drive.outer_speed'] = w_ii * speed_factor
     specs = []
     for b, (start, stop, step, fine, windows) in GRIDS_UM.items():
         values = refined_grid(start * M_PER_UM, stop * M_PER_UM, step * M_PER_UM,
@@ -148,13 +163,12 @@ def candidate_specs(name: str, overrides: Mapping[str, float],
 
 
 def _frac(rows, lo, hi, classes):
-    sel = [r for r in rows if lo - 1e-9 <= r['value_display'] <= hi + 1e-9]
-    return sum(r['vclass'] in classes for r in sel) / len(sel) if sel else 0.0
+    sel = select(rows, lo, hi)
+    return fraction(sel, classes) if sel else 0.0
 
 
 def _run(rows, lo, hi, classes, need):
-    sel = [r for r in rows if lo - 1e-9 <= r['value_display'] <= hi + 1e-9]
-    return min(1.0, longest_run(sel, classes)[0] / need) if sel else 0.0
+    return min(1.0, longest_run(select(rows, lo, hi), classes)[0] / need)
 
 
 def route_score(cid: str, rows: Sequence[dict], parts: Sequence[tuple]) -> float:
@@ -247,12 +261,7 @@ def point_at(u: np.ndarray) -> dict[str, float]:
 
 
 def unit_of(point: Mapping[str, float]) -> np.ndarray:
-    u = []
-    for d in SPACE:
-        v = float(point[d.name])
-        u.append(math.log(v / d.low) / math.log(d.high / d.low) if d.log
-                 else (v - d.low) / (d.high - d.low))
-    return np.asarray(u)
+    return np.asarray([d.unit(float(point[d.name])) for d in SPACE])
 
 
 def search(out: str | os.PathLike, n_global: int = 40, n_local: int = 16, n_robust: int = 3,

@@ -106,11 +106,13 @@ def verdict_class(row: dict, late: np.ndarray | None, two_windows: bool) -> str:
     return {'Q': 'QP', 'C': 'C'}.get(g, 'weak')
 
 
-def _sel(rows, lo=-1e9, hi=1e9):
+def select(rows: Sequence[dict], lo: float = -1e9, hi: float = 1e9) -> list[dict]:
+    """The rows whose clearance (display units) lies in [lo, hi]."""
     return [r for r in rows if lo - 1e-9 <= r['value_display'] <= hi + 1e-9]
 
 
-def _frac(rows, classes):
+def fraction(rows: Sequence[dict], classes: Sequence[str]) -> float:
+    """The share of rows whose verdict class is in classes (NaN for no rows)."""
     return (sum(r['vclass'] in classes for r in rows) / len(rows)) if rows else float('nan')
 
 
@@ -150,8 +152,8 @@ def chaos_threshold(rows: Sequence[dict], window_um: float = 1.0,
     for r in rows:
         if r['vclass'] != 'C':
             continue
-        win = _sel(rows, r['value_display'], r['value_display'] + window_um)
-        if len(win) >= 3 and _frac(win, ('C',)) >= frac:
+        win = select(rows, r['value_display'], r['value_display'] + window_um)
+        if len(win) >= 3 and fraction(win, ('C',)) >= frac:
             return r['value_display']
     return None
 
@@ -175,21 +177,21 @@ def _span(s):
 def _frac_ok(rows, classes, need):
     """True when the firm points of ``classes`` make the fraction ``need``; None (undecided)
     when they do not but the weak points could; False otherwise."""
-    if rows and _frac(rows, classes) >= need:
+    if rows and fraction(rows, classes) >= need:
         return True
-    if rows and _frac(rows, tuple(classes) + ('weak',)) >= need:
+    if rows and fraction(rows, tuple(classes) + ('weak',)) >= need:
         return None
     return False
 
 
 def _single_part(rows, where):
-    f_1 = _frac(rows, SINGLE)
+    f_1 = fraction(rows, SINGLE)
     return (f'single-point periodic (P1) {where} ({f_1:.0%} of {len(rows)}: {census(rows)})',
             _frac_ok(rows, SINGLE, RULES['periodic_frac']), False)
 
 
 def claim_b(rows: Sequence[dict]) -> tuple[list[Part], dict]:
-    lo = _sel(rows, hi=2.0 - 1e-6)
+    lo = select(rows, hi=2.0 - 1e-6)
     thr = chaos_threshold(rows)
     onset, onset_cls = first_not(rows, SINGLE)
     tol = RULES['threshold_tol_um']
@@ -200,9 +202,9 @@ def claim_b(rows: Sequence[dict]) -> tuple[list[Part], dict]:
         firm_off = next((r['value_display'] for r in rows
                          if r['vclass'] not in SINGLE + ('weak',)), None)
         ok = False if firm_off is not None and firm_off < 2.0 - tol else None
-    qp, span = longest_run(_sel(rows, 0, thr if thr is not None else 1e9), 'QP')
-    top = _sel(rows, 0.8 * rows[-1]['value_display'])
-    f_c = _frac(top, ('C',))
+    qp, span = longest_run(select(rows, 0, thr if thr is not None else 1e9), 'QP')
+    top = select(rows, 0.8 * rows[-1]['value_display'])
+    f_c = fraction(top, ('C',))
     parts = [_single_part(lo, 'below 2 µm'),
              (f'first point that is not firm P1 {_fmt(onset)}'
               + (f' ({onset_cls})' if onset_cls else '')
@@ -215,13 +217,13 @@ def claim_b(rows: Sequence[dict]) -> tuple[list[Part], dict]:
 
 
 def claim_c(rows: Sequence[dict]) -> tuple[list[Part], dict]:
-    lo = _sel(rows, hi=5.0 - 1e-6)
-    qp1, s1 = longest_run(_sel(rows, 5.0, 18.0), 'QP')
-    p20, s20 = longest_run(_sel(rows, 18.0, 22.0), SINGLE)
-    pn20, sn20 = longest_run(_sel(rows, 18.0, 22.0), PERIODIC)
-    qp2, s2 = longest_run(_sel(rows, 20.0, 28.0), 'QP')
-    top = _sel(rows, 28.0)
-    f_c = _frac(top, ('C',))
+    lo = select(rows, hi=5.0 - 1e-6)
+    qp1, s1 = longest_run(select(rows, 5.0, 18.0), 'QP')
+    p20, s20 = longest_run(select(rows, 18.0, 22.0), SINGLE)
+    pn20, sn20 = longest_run(select(rows, 18.0, 22.0), PERIODIC)
+    qp2, s2 = longest_run(select(rows, 20.0, 28.0), 'QP')
+    top = select(rows, 28.0)
+    f_c = fraction(top, ('C',))
     thr = chaos_threshold(rows)
     parts = [_single_part(lo, 'below 5 µm'),
              (f'QP band after 5 µm (longest firm QP run {qp1}{_span(s1)})',
@@ -236,16 +238,16 @@ def claim_c(rows: Sequence[dict]) -> tuple[list[Part], dict]:
 
 
 def claim_d(rows: Sequence[dict]) -> tuple[list[Part], dict]:
-    lo = _sel(rows, hi=2.0)
-    hi = _sel(rows, 3.5 + 1e-6)
-    f_c = _frac(hi, ('C',))
+    lo = select(rows, hi=2.0)
+    hi = select(rows, 3.5 + 1e-6)
+    f_c = fraction(hi, ('C',))
     thr = chaos_threshold(rows)
-    mid = _sel(rows, 2.0 + 1e-6)
-    f_q = _frac(mid, ('QP',))
-    qp, span = longest_run(_sel(rows, 2.0, thr if thr is not None else 1e9), 'QP')
+    mid = select(rows, 2.0 + 1e-6)
+    f_q = fraction(mid, ('QP',))
+    qp, span = longest_run(select(rows, 2.0, thr if thr is not None else 1e9), 'QP')
     # Between 2 µm and the threshold the route is decided by firm points only.
-    route = _sel(rows, 2.0 + 1e-6, thr if thr is not None else 1e9)
-    f_weak = _frac(route, ('weak',))
+    route = select(rows, 2.0 + 1e-6, thr if thr is not None else 1e9)
+    f_weak = fraction(route, ('weak',))
     if f_q > RULES['qp_none_frac'] or qp >= RULES['qp_run']:
         direct = False
     elif thr is None or f_weak > RULES['qp_none_frac']:
