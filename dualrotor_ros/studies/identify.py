@@ -421,11 +421,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument('--jobs', type=int, help='worker processes (default: all cores)')
     p.add_argument('--quiet', action='store_true')
     a = p.parse_args(argv)
-    for name, v, low in (('--global', a.n_global, 1), ('--local', a.n_local, 0),
-                         ('--robust', a.n_robust, 1),
-                         ('--jobs', 1 if a.jobs is None else a.jobs, 1)):
-        if v < low:
-            print(f'dualrotor identify: {name} must be >= {low}, got {v}', file=sys.stderr)
+    for name, v, low, high in (('--global', a.n_global, 1, 10000),
+                               ('--local', a.n_local, 0, 10000),
+                               ('--robust', a.n_robust, 1, 100),
+                               ('--jobs', 1 if a.jobs is None else a.jobs, 1, 1024)):
+        if not low <= v <= high:
+            print(f'dualrotor identify: {name} must be in [{low}, {high}], got {v}',
+                  file=sys.stderr)
             return 2
     n = a.n_global + a.n_local + 2 * a.n_robust
     per = sum(len(s.values) for s in candidate_specs('x', {}))

@@ -82,7 +82,8 @@ def test_a_tiny_search_scores_every_candidate_and_checks_the_speed(tmp_path, mon
     assert w['candidate'] in {r['candidate'] for r in rows if r['stage'] != 'robust'}
 
 
-@pytest.mark.parametrize('args', [['--global', '0'], ['--jobs', '0'], ['--robust', '-1']])
+@pytest.mark.parametrize('args', [['--global', '0'], ['--jobs', '0'], ['--robust', '-1'],
+                                  ['--global', '1000000'], ['--jobs', '99999']])
 def test_bad_counts_are_one_line_errors(args, tmp_path):
     p = subprocess.run([sys.executable, '-m', 'dualrotor_ros', 'identify', '--out',
                         str(tmp_path), *args], capture_output=True, text=True, timeout=120)
